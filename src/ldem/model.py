@@ -81,15 +81,56 @@ class Ramp:
     kind "smooth_linear": the velocity rises as a half cosine over ``rise_time`` then stays
     constant, reaching 1 at ``duration`` (a displacement-controlled test at constant rate);
     "smoothstep": 10 t^3 - 15 t^4 + 6 t^5 over ``duration`` (zero rate at both ends);
-    "linear": t / duration. After ``duration`` "smoothstep" holds at 1 and the other two go
-    on at the same rate (a displacement-controlled machine keeps moving).
+    "linear": t / duration;
+    "kinetic": a rate that grows with the displacement, so that the kinetic energy of a
+    quasi-static motion stays a fixed fraction of the elastic energy (see ``kinetic_phases``):
+    the velocity rises as a half cosine to ``growth_rate * start_fraction``, the displacement
+    then grows as exp(growth_rate t) until the rate reaches 1 / ``duration``, which it keeps;
+    ``end_time`` is when it reaches 1.
+    After ``end_time`` "smoothstep" holds at 1 and the others go on at their last rate (a
+    displacement-controlled machine keeps moving).
     """
 
     kind: str = "smooth_linear"
     duration: float = 1.0
     rise_time: float = 0.0
+    growth_rate: float = 0.0      # [1/s], "kinetic" only
+    start_fraction: float = 0.0   # [-], "kinetic" only
 
-    KINDS = ("smooth_linear", "smoothstep", "linear")
+    KINDS = ("smooth_linear", "smoothstep", "linear", "kinetic")
+
+    def __post_init__(self):
+        if self.kind == "kinetic" and not (self.growth_rate > 0 and 0 < self.start_fraction < 1):
+            raise ValueError("a kinetic ramp needs growth_rate > 0 and 0 < start_fraction < 1")
+
+    def kinetic_phases(self) -> tuple:
+        """(t1, s1, w1, t2, s2, w0) of a "kinetic" ramp: the half-cosine rise ends at t1 with
+        s1 and rate w1 = min(growth_rate s1, w0); the exponential ends at t2 with s2 = w0 /
+        growth_rate; w0 = 1 / duration is the final rate [1/s]."""
+        lam, s1, w0 = self.growth_rate, self.start_fraction, 1.0 / self.duration
+        w1 = min(lam * s1, w0)
+        t1 = 2.0 * s1 / w1
+        if w1 < w0:
+            s2 = w0 / lam
+            return t1, s1, w1, t1 + math.log(s2 / s1) / lam, s2, w0
+        return t1, s1, w1, t1, s1, w0
+
+    @property
+    def end_time(self) -> float:
+        """Time [s] at which the ramp reaches 1."""
+        if self.kind != "kinetic":
+            return self.duration
+        t1, s1, _, t2, s2, w0 = self.kinetic_phases()
+        if s2 >= 1.0:
+            return t1 + math.log(1.0 / s1) / self.growth_rate
+        return t2 + (1.0 - s2) / w0
+
+    def knots(self) -> tuple:
+        """Times [s] where the ramp changes its formula."""
+        if self.kind == "kinetic":
+            t1, _, _, t2, _, _ = self.kinetic_phases()
+            return (t1, t2, self.end_time)
+        return (min(self.rise_time, self.duration), self.duration)
 
     def __call__(self, t: float) -> float:
         T = self.duration
@@ -102,6 +143,13 @@ class Ramp:
                 return 1.0
             s = t / T
             return s ** 3 * (10.0 - 15.0 * s + 6.0 * s * s)
+        if self.kind == "kinetic":
+            t1, s1, w1, t2, s2, w0 = self.kinetic_phases()
+            if t < t1:
+                return 0.5 * w1 * (t - t1 / math.pi * math.sin(math.pi * t / t1))
+            if t < t2:
+                return s1 * math.exp(self.growth_rate * (t - t1))
+            return s2 + w0 * (t - t2)
         tr = min(self.rise_time, T)
         rate = 1.0 / (T - 0.5 * tr)
         if t < tr:

@@ -340,7 +340,7 @@ def test_masses_below_the_hexahedra_refused(model):
 @pytest.mark.parametrize("kind", Ramp.KINDS)
 def test_ramp_points_interpolate_the_ramp(kind):
     """The displacement curve follows the ramp (also past its duration) to past t_end."""
-    ramp = Ramp(kind, 1e-3, 2e-4)
+    ramp = Ramp(kind, 1e-3, 2e-4, growth_rate=1.0e4, start_fraction=0.05)
     pts = ramp_points(ramp, 1.5e-3, tol=1e-5)
     t = np.linspace(0.0, pts[-1, 0], 20001)
     err = np.abs(np.interp(t, pts[:, 0], pts[:, 1]) - np.array([ramp(s) for s in t]))

@@ -213,10 +213,10 @@ def rediscretisation_errors(points: np.ndarray, lcint: int) -> tuple[float, floa
 def ramp_points(ramp, t_end: float, tol: float = 1e-5) -> np.ndarray:
     """Points (n, 2) (time [s], fraction of the amplitude) that interpolate ``ramp`` linearly
     within ``tol`` from 0 to 1.1 max(t_end, duration), past the end of the run."""
-    t_last = 1.1 * max(t_end, ramp.duration if ramp is not None else 0.0)
+    t_last = 1.1 * max(t_end, ramp.end_time if ramp is not None else 0.0)
     if ramp is None:
         return np.array([[0.0, 1.0], [t_last, 1.0]])
-    knots = sorted({0.0, min(ramp.rise_time, ramp.duration), ramp.duration, t_last})
+    knots = sorted({0.0, *ramp.knots(), t_last})
     pts = [0.0]
     for a, b in zip(knots[:-1], knots[1:]):
         pts += _refine(ramp, a, b, tol, 0)[1:]
