@@ -16,7 +16,7 @@ where a flat pad would clamp it). Every choice the paper leaves open is a key of
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
@@ -70,6 +70,9 @@ class SandwichParams(Strict):
     max_displacement: float = Field(120 * mm, gt=0)
     loading_time: float = Field(0.25, gt=0)
     rise_fraction: float = Field(0.3, ge=0, lt=1)
+    ramp: Literal["kinetic", "smooth_linear"] = "kinetic"
+    kinetic_ratio: float = Field(0.03, gt=0, lt=1)
+    kinetic_from: float = Field(0.05, gt=0, lt=1)
     # initial waviness of the top skin over the lattice span (0: a perfect panel, as the paper)
     skin_imperfection: float = Field(0.0, ge=0)
     imperfection_wavelength: float | None = Field(None, gt=0)
@@ -311,7 +314,6 @@ def build(p: SandwichParams) -> SandwichModel:
         mesh = fem.HexMesh(mesh.coords + imperfection(mesh.coords, p, mats), mesh.hexes,
                            mesh.material_id, mesh.material_names)
         if bars.n_bars:
-            from dataclasses import replace
             L0 = np.linalg.norm(X_lat[bars.nodes[:, 1]] - X_lat[bars.nodes[:, 0]], axis=1)
             bars = replace(bars, L0=L0)
     rho_hex = np.array([m.rho for m in mats])[mesh.material_id]
@@ -331,11 +333,35 @@ def build(p: SandwichParams) -> SandwichModel:
                               output_interval=p.output_interval, stop_load_fraction=p.stop_load_fraction,
                               stop_min_time=0.1 * p.loading_time, energy_tolerance=0.5)
     mass_report = {}
+    mass_physical = model.mass
     if p.mass_scaling_dt is not None:
         from ldem.massscaling import mass_scale
         model, mass_report = mass_scale(model, p.mass_scaling_dt / p.dt_safety)
         model.info["mass_scaling_dt"] = p.mass_scaling_dt
+    # the slow dynamics (damping, loading rate) follow the mass-scaled model
+    omega = rayleigh_frequency(p, model.X, model.mass, model.load_scale)
+    ramp = _load_ramp(p, omega)
+    model = replace(model, constraints=tuple(replace(c, ramp=ramp) if c.name == "load" else c
+                                             for c in model.constraints))
+    settings = replace(settings, t_end=ramp.end_time, damping_alpha=_damping_alpha(p, mats, omega))
+    model.info["loading"] = dict(
+        ramp=p.ramp, end_time_s=ramp.end_time, final_rate_m_per_s=p.max_displacement / p.loading_time,
+        first_frequency_Hz=omega / (2 * math.pi),
+        first_frequency_without_mass_scaling_Hz=rayleigh_frequency(p, model.X, mass_physical, model.load_scale) / (2 * math.pi),
+        damping_alpha_per_s=settings.damping_alpha,
+        growth_rate_per_s=ramp.growth_rate, kinetic_ratio_design=p.kinetic_ratio if p.ramp == "kinetic" else None,
+        kinetic_from_mm=p.kinetic_from * p.max_displacement * 1e3 if p.ramp == "kinetic" else None)
     return SandwichModel(params=p, model=model, settings=settings, mass_report=mass_report)
+
+
+def _load_ramp(p: SandwichParams, omega: float) -> Ramp:
+    """The load's time history. "kinetic": E_kin / E_el = (v / (omega u))^2 for a quasi-static
+    motion, so a rate v = sqrt(kinetic_ratio) omega u holds the ratio at kinetic_ratio from
+    u = kinetic_from * max_displacement on, until v reaches max_displacement / loading_time."""
+    if p.ramp == "kinetic":
+        return Ramp("kinetic", p.loading_time, growth_rate=math.sqrt(p.kinetic_ratio) * omega,
+                    start_fraction=p.kinetic_from)
+    return Ramp("smooth_linear", p.loading_time, p.rise_fraction * p.loading_time)
 
 
 def wrinkle_wavelength(p: SandwichParams, mats) -> float:
@@ -399,13 +425,55 @@ def beam_theory(p: SandwichParams, skin_E=None) -> dict:
     return dict(D=D, S=S, compliance_load_point=compliance, compliance_mid_span=compliance_mid)
 
 
-def _damping_alpha(p: SandwichParams, mats) -> float:
-    """alpha = 2 zeta omega at damping_frequency, by default the panel's first bending
-    frequency from sandwich beam theory (simply supported, bending and shear)."""
+def static_shape(p: SandwichParams, x) -> np.ndarray:
+    """Deflection of the sandwich beam under the scenario's load (bending + core shear, beam
+    theory), at positions ``x`` [m], divided by the deflection at the load point [-].
+
+    Three-point: one load at mid-span; four-point: two equal loads at distance a from the
+    supports. The overhangs beyond the supports turn rigidly with the end slope.
+    """
+    bt = beam_theory(p)
+    D, Sh, S = bt["D"], bt["S"], p.span
+    xi = np.asarray(x, float) - p.support_x
+    xi = np.where(xi > 0.5 * S, S - xi, xi)            # symmetric about mid-span
+    if p.test == "three_point":
+        w_in = lambda z: z * (3 * S * S - 4 * z * z) / (48 * D) + z / (2 * Sh)  # noqa: E731
+        slope0 = S * S / (16 * D) + 1 / (2 * Sh)
+        w_load = w_in(0.5 * S)
+        w = np.where(xi >= 0, w_in(np.clip(xi, 0, 0.5 * S)), slope0 * xi)
+    else:
+        a = 0.5 * (1 - p.loading_span_ratio) * S
+        w_out = lambda z: 0.5 * z * (3 * a * S - 3 * a * a - z * z) / (6 * D) + 0.5 * z / Sh  # noqa: E731
+        w_mid = lambda z: 0.5 * a * (3 * S * z - 3 * z * z - a * a) / (6 * D) + 0.5 * a / Sh  # noqa: E731
+        slope0 = 0.5 * a * (S - a) / (2 * D) + 0.5 / Sh
+        w_load = w_out(a)
+        w = np.where(xi < 0, slope0 * xi, np.where(xi <= a, w_out(np.clip(xi, 0, a)), w_mid(np.clip(xi, a, 0.5 * S))))
+    return w / w_load
+
+
+def rayleigh_frequency(p: SandwichParams, X, mass, load_scale: float) -> float:
+    """First bending circular frequency [rad/s] of the model with nodal masses ``mass`` [kg]:
+    Rayleigh's quotient with the static deflection shape, omega^2 = k / m_eff, k the beam
+    theory's load-point stiffness of the full width and m_eff = sum m phi^2 (phi = 1 at the
+    load point) of the slice, times ``load_scale``. It is also the ratio that makes the kinetic
+    energy of a quasi-static motion at load-point rate v, at load-point displacement u,
+    E_kin / E_el = (v / (omega u))^2."""
+    phi = static_shape(p, X[:, 0])
+    m_eff = load_scale * float(np.sum(mass * phi * phi))
+    k = 1.0 / beam_theory(p)["compliance_load_point"]
+    return math.sqrt(k / m_eff)
+
+
+def _damping_alpha(p: SandwichParams, mats, omega: float | None = None) -> float:
+    """alpha = 2 zeta omega at damping_frequency, by default at ``omega`` [rad/s] (the first
+    bending frequency of the mass-scaled model) or, without it, the beam theory's."""
     if p.damping_ratio == 0:
         return 0.0
-    f = p.damping_frequency if p.damping_frequency is not None else first_frequency(p, mats)
-    return 2.0 * p.damping_ratio * 2.0 * math.pi * f
+    if p.damping_frequency is not None:
+        omega = 2.0 * math.pi * p.damping_frequency
+    elif omega is None:
+        omega = 2.0 * math.pi * first_frequency(p, mats)
+    return 2.0 * p.damping_ratio * omega
 
 
 def first_frequency(p: SandwichParams, mats) -> float:
@@ -443,8 +511,7 @@ def _with_boundary_conditions(model: Model, p: SandwichParams) -> Model:
     sets["load"] = nodes_in_box(X, (p.load_x - hz, top_lo[1], None), (p.load_x + hz, top_hi[1], None), tol)
     x0, _, x1, _ = model.info["lattice_box"]
     sets["top_skin"] = nodes_in_box(X, (x0, top_lo[1], 0.0), (x1, top_hi[1], 0.0), tol)
-    ramp = Ramp("smooth_linear", p.loading_time, p.rise_fraction * p.loading_time)
-    cons.append(Constraint("load", sets["load"], (1,), -p.max_displacement, ramp))
+    cons.append(Constraint("load", sets["load"], (1,), -p.max_displacement, _load_ramp(p, 1.0)))
     if p.slice == "plane_strain":
         sets["all"] = np.arange(len(X), dtype=np.int64)
         cons.append(Constraint("plane_strain", sets["all"], (2,)))

@@ -151,6 +151,7 @@ def summarise(sm, model, result, history, out_dir) -> dict:
         max_kinetic_to_internal_definition="largest E_kin / (E_el + D_fracture) up to the peak, where the load exceeds 10 % of the peak",
         top_skin_waviness_at_peak_mm=amp_peak * 1e3, top_skin_waviness_max_mm=amp_max * 1e3,
         indentation_at_peak_mm=indentation * 1e3, mass_scaling=sm.mass_report,
+        loading=model.info.get("loading"),
         load_scale=model.load_scale,
     )
     summary["failure_mode"] = failure_mode(summary, p, order, mid, b, names, zones_all=zone_of(mid[order, 0], p))
