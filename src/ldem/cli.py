@@ -76,6 +76,16 @@ def cmd_run(args) -> int:
     return 0
 
 
+def set_threads(n: int) -> None:
+    """Use ``n`` Numba threads (1 up to the number Numba was started with)."""
+    import numba
+    top = numba.config.NUMBA_NUM_THREADS
+    if not 1 <= n <= top:
+        raise InputError([f"--threads = {n}: must be between 1 and {top} (the threads Numba started "
+                          "with; set NUMBA_NUM_THREADS for more)"])
+    numba.set_num_threads(n)
+
+
 def time_step_line(prep) -> str:
     """The time step of a prepared run, what it is made of and which part governs."""
     r = prep.dt_report
@@ -159,6 +169,7 @@ def make_parser() -> argparse.ArgumentParser:
     r.add_argument("--checkpoint-minutes", type=float, default=10.0,
                    help="save a checkpoint every M minutes of wall time (default 10; 0: only when stopped)")
     r.add_argument("--checkpoint-steps", type=int, help="save a checkpoint every N steps")
+    r.add_argument("--threads", type=int, help="Numba threads (default: all cores, or NUMBA_NUM_THREADS)")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=cmd_run)
 
@@ -187,6 +198,7 @@ def make_parser() -> argparse.ArgumentParser:
 
     d = sub.add_parser("demo", help="the README's main job: a reduced run that finishes in minutes")
     d.add_argument("--out", default="ldem-demo", help="output directory (default ldem-demo)")
+    d.add_argument("--threads", type=int, help="Numba threads (default: all cores, or NUMBA_NUM_THREADS)")
     d.add_argument("-q", "--quiet", action="store_true")
     d.set_defaults(func=cmd_demo)
     return p
@@ -197,6 +209,8 @@ def main(argv=None) -> int:
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
     try:
+        if getattr(args, "threads", None) is not None:
+            set_threads(args.threads)
         return args.func(args)
     except InputError as err:
         return _fail_input(err)

@@ -94,3 +94,22 @@ def test_a_good_config_runs_and_writes_its_outputs(tmp_path, capsys):
                 "n_steps", "wall_time_s", "energy_balance_error", "completed"):
         assert key in summary
     assert "time step" in capsys.readouterr().out
+
+
+def test_threads_out_of_range_exits_2_and_writes_nothing(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["run", str(write(tmp_path)), "--out", str(out), "-q", "--threads", "0"]) == 2
+    err = capsys.readouterr().err
+    assert "--threads = 0" in err and "between 1 and" in err
+    assert not out.exists()
+
+
+def test_threads_sets_the_numba_thread_count(tmp_path):
+    import numba
+    out = tmp_path / "out"
+    before = numba.get_num_threads()
+    try:
+        assert main(["run", str(write(tmp_path)), "--out", str(out), "-q", "--threads", "1"]) == 0
+        assert json.loads((out / "run_info.json").read_text())["n_threads"] == 1
+    finally:
+        numba.set_num_threads(before)
