@@ -58,8 +58,9 @@ def table(rows, refs) -> str:
     lines = [f"{'seed':>6} {'peak load [kN]':>15} {'max deflection [mm]':>20}"]
     lines += [f"{r['seed']:>6} {p:>15.3f} {d:>20.2f}" for r, p, d in zip(rows, P, D)]
     sd = (lambda a: np.std(a, ddof=1) if len(a) > 1 else 0.0)
-    lines.append(f"{'mean':>6} {P.mean():>9.3f} +- {sd(P):.3f} {np.nanmean(D):>13.2f} +- {sd(D):.2f}")
+    D_mean = float(np.mean(D[np.isfinite(D)])) if np.isfinite(D).any() else float("nan")   # none: no gauge
+    lines.append(f"{'mean':>6} {P.mean():>9.3f} +- {sd(P):.3f} {D_mean:>13.2f} +- {sd(D):.2f}")
     for name, (p_ref, d_ref) in refs.items():
         lines.append(f"  vs {name} ({p_ref:.2f} kN, {d_ref:.2f} mm): "
-                     f"{100 * (P.mean() / p_ref - 1):+.1f} % peak load, {100 * (np.nanmean(D) / d_ref - 1):+.1f} % deflection")
+                     f"{100 * (P.mean() / p_ref - 1):+.1f} % peak load, {100 * (D_mean / d_ref - 1):+.1f} % deflection")
     return "\n".join(lines)
