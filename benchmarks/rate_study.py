@@ -4,7 +4,10 @@ Runs a sandwich config (default: the reduced demo, configs/demo_three_point_bend
 several loading times for the same maximum displacement and prints peak load, the deflection at
 it, the largest kinetic/internal energy ratio above 10 % of the peak load, and wall time.
 
-    python benchmarks/rate_study.py [CONFIG] [--times 0.125 0.25 0.5] [--out runs/rate]
+    python benchmarks/rate_study.py [CONFIG] [--times 0.125 0.25 0.5] [--ramp kinetic] [--out runs/rate]
+
+``--times`` are the scenario's ``loading_time`` values: the final rate is max_displacement /
+loading_time; ``--ramp`` overrides the config's ramp ("kinetic" or "smooth_linear").
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("config", nargs="?", default=str(HERE / "configs" / "demo_three_point_bending.toml"))
     ap.add_argument("--times", type=float, nargs="+", default=[0.125, 0.25, 0.5])
+    ap.add_argument("--ramp", choices=["kinetic", "smooth_linear"], help="override the config's ramp")
     ap.add_argument("--out", default="runs/rate")
     args = ap.parse_args()
     base = read_toml(args.config)
@@ -30,6 +34,8 @@ def main():
     for T in args.times:
         data = copy.deepcopy(base)
         data["scenario"]["loading_time"] = T
+        if args.ramp:
+            data["scenario"]["ramp"] = args.ramp
         s = execute(prepare(data), Path(args.out) / f"T_{T:g}")
         rows.append((T, s["peak_load_kN"], s["max_deflection_mm"], s["max_kinetic_to_internal"],
                      s["n_steps"], s["wall_time_s"]))

@@ -81,6 +81,7 @@ class SandwichParams(Strict):
     h_core_far: float = Field(10 * mm, gt=0)
     growth: float = Field(1.25, gt=1, le=2)
     skin_elements: int = Field(1, ge=1)
+    skin_hourglass_fraction: float = Field(1.0, ge=0, le=1)
     # solver
     damping_ratio: float = Field(0.05, ge=0)
     damping_frequency: float | None = Field(None, gt=0)
@@ -324,6 +325,8 @@ def build(p: SandwichParams) -> SandwichModel:
         boundary = boundary[:3]
     X, mass, bars, hexes, n_merged = assemble(X_lat, bars, m_lat, mesh, rho_hex, mats, 1e-3 * L,
                                               boundary if p.use_lattice else ())
+    if p.skin_hourglass_fraction != 1.0:
+        hexes = _soften_skin_hourglass(hexes, p.skin_hourglass_fraction)
     model = Model(X=X, mass=mass, materials=mats, bars=bars, hexes=hexes, node_sets={}, constraints=(),
                   info=dict(n_merged_nodes=n_merged, seed=p.seed, scenario=p.test,
                             lattice_box=[x0, y0, x0 + nx * L, p.y_skin_top]))
@@ -352,6 +355,17 @@ def build(p: SandwichParams) -> SandwichModel:
         growth_rate_per_s=ramp.growth_rate, kinetic_ratio_design=p.kinetic_ratio if p.ramp == "kinetic" else None,
         kinetic_from_mm=p.kinetic_from * p.max_displacement * 1e3 if p.ramp == "kinetic" else None)
     return SandwichModel(params=p, model=model, settings=settings, mass_report=mass_report)
+
+
+def _soften_skin_hourglass(hexes, fraction: float):
+    """The skin elements with K = K_1 + fraction (K - K_1): the one-point (constant strain)
+    stiffness and a fraction of the rest, which carries the element's bending. fraction = 0
+    is a one-point element without static hourglass resistance, as LS-DYNA's ELFORM=1 with
+    its default viscous hourglass control is in slow loading (a sensitivity study)."""
+    types = np.unique(hexes.type_id[hexes.material_id == 0])
+    K = hexes.K.copy()
+    K[types] = hexes.K1[types] + fraction * (hexes.K[types] - hexes.K1[types])
+    return replace(hexes, K=K)
 
 
 def _load_ramp(p: SandwichParams, omega: float) -> Ramp:
