@@ -240,7 +240,7 @@ def run(model, settings: SolverSettings, writer=None, observers=(), dt_report=No
             state.n_recorded_breaks = _flush(model, state, writer, row, state.n_recorded_breaks, dt)
             for obs in observers:
                 obs.on_output(model, state)
-            _check_stability(row, state, settings)
+            _check_stability(row, state, settings, model)
             if progress:
                 progress.update(step, load, row["broken_bars"])
             if (settings.stop_load_fraction is not None and state.t >= settings.stop_min_time
@@ -310,11 +310,30 @@ def break_records(model, state, bar_ids, dt, load_N) -> list[dict]:
             for i, p in zip(bar_ids, mid)]
 
 
-def _check_stability(row, state, settings):
+def inverted_hexes(model, x) -> np.ndarray:
+    """Ids of the hexahedra whose deformation gradient at the centre has det F <= 0 at the
+    positions ``x`` (n_nodes, 3) [m] (inside out)."""
+    h = model.hexes
+    if h.n_hex == 0:
+        return np.zeros(0, dtype=np.int64)
+    F = np.einsum("eai,eaj->eij", x[h.nodes], h.dNdX[h.type_id])
+    return np.flatnonzero(np.linalg.det(F) <= 0.0)
+
+
+def _check_stability(row, state, settings, model=None):
     if not np.all(np.isfinite(state.x)) or not all(np.isfinite(v) for v in row.values()):
         raise InstabilityError(
             f"the state became non-finite (NaN or inf) by step {state.step} (t = {state.t:.6g} s): "
             "the time step is above the stable limit or a bar/element inverted")
+    bad = inverted_hexes(model, state.x) if model is not None else ()
+    if len(bad):
+        e = int(bad[0])
+        c = state.x[model.hexes.nodes[e]].mean(axis=0) * 1e3
+        name = model.material_names()[model.hexes.material_id[e]]
+        raise InstabilityError(
+            f"{len(bad)} hexahedra turned inside out (det F <= 0) by step {state.step} (t = {state.t:.6g} s), "
+            f"first hexahedron {e} ({name}, centre at x = {c[0]:.1f}, y = {c[1]:.1f}, z = {c[2]:.1f} mm): "
+            "the time step is above the stable limit or the mesh is too coarse for the deformation")
     # The first steps are skipped: a velocity jump at t = 0 (a linear ramp) puts an O(1)
     # relative error on a vanishing energy; a real instability grows exponentially anyway.
     if state.step >= 50 and abs(row["energy_error"]) > settings.energy_tolerance and row["kinetic_J"] > 0:

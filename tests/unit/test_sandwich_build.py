@@ -15,3 +15,24 @@ def test_skin_hourglass_fraction_scales_only_the_skin_higher_order_stiffness():
     assert len(skin) and len(other)
     np.testing.assert_allclose(half.K[skin] - half.K1[skin], 0.5 * (full.K[skin] - full.K1[skin]), atol=1e-9 * np.abs(full.K).max())
     np.testing.assert_array_equal(half.K[other], full.K[other])
+
+
+def test_an_inside_out_hexahedron_stops_the_run_and_is_named():
+    from types import SimpleNamespace
+
+    import pytest
+
+    from ldem.errors import InstabilityError
+    from ldem.solver import SolverSettings, _check_stability, inverted_hexes
+
+    model = build(parse_params(SMALL)).model
+    x = model.X.copy()
+    assert len(inverted_hexes(model, x)) == 0
+    nodes = model.hexes.nodes[7]
+    y = x[nodes, 1]
+    x[nodes, 1] = y.max() + y.min() - y          # mirror the element through its mid-plane
+    bad = inverted_hexes(model, x)                 # it and the neighbours that share its nodes
+    assert 7 in bad and len(bad) <= 9
+    state = SimpleNamespace(x=x, step=100, t=1e-3)
+    with pytest.raises(InstabilityError, match=rf"{len(bad)} hexahedra turned inside out .* first hexahedron {bad[0]} \((core|skin)"):
+        _check_stability(dict(energy_error=0.0), state, SolverSettings(t_end=1.0), model)
