@@ -331,13 +331,8 @@ def build(p: SandwichParams) -> SandwichModel:
                   info=dict(n_merged_nodes=n_merged, seed=p.seed, scenario=p.test,
                             lattice_box=[x0, y0, x0 + nx * L, p.y_skin_top]))
     model = _with_boundary_conditions(model, p)
-    settings = SolverSettings(t_end=p.loading_time, dt=None, dt_safety=p.dt_safety,
-                              damping_alpha=_damping_alpha(p, mats),
-                              output_interval=p.output_interval, stop_load_fraction=p.stop_load_fraction,
-                              stop_min_time=0.1 * p.loading_time, energy_tolerance=0.5)
     mass_report = {}
-    mass_physical = model.mass
-    if p.mass_scaling_dt is not None:
+    if p.mass_scaling_dt is not None:   # after the constraints: the scaling depends on them
         from ldem.massscaling import mass_scale
         model, mass_report = mass_scale(model, p.mass_scaling_dt / p.dt_safety)
         model.info["mass_scaling_dt"] = p.mass_scaling_dt
@@ -346,11 +341,14 @@ def build(p: SandwichParams) -> SandwichModel:
     ramp = _load_ramp(p, omega)
     model = replace(model, constraints=tuple(replace(c, ramp=ramp) if c.name == "load" else c
                                              for c in model.constraints))
-    settings = replace(settings, t_end=ramp.end_time, damping_alpha=_damping_alpha(p, mats, omega))
+    settings = SolverSettings(t_end=ramp.end_time, dt=None, dt_safety=p.dt_safety,
+                              damping_alpha=_damping_alpha(p, omega),
+                              output_interval=p.output_interval, stop_load_fraction=p.stop_load_fraction,
+                              stop_min_time=0.1 * p.loading_time, energy_tolerance=0.5)
     model.info["loading"] = dict(
         ramp=p.ramp, end_time_s=ramp.end_time, final_rate_m_per_s=p.max_displacement / p.loading_time,
         first_frequency_Hz=omega / (2 * math.pi),
-        first_frequency_without_mass_scaling_Hz=rayleigh_frequency(p, model.X, mass_physical, model.load_scale) / (2 * math.pi),
+        first_frequency_without_mass_scaling_Hz=rayleigh_frequency(p, X, mass, model.load_scale) / (2 * math.pi),
         damping_alpha_per_s=settings.damping_alpha,
         growth_rate_per_s=ramp.growth_rate, kinetic_ratio_design=p.kinetic_ratio if p.ramp == "kinetic" else None,
         kinetic_from_mm=p.kinetic_from * p.max_displacement * 1e3 if p.ramp == "kinetic" else None)
@@ -478,15 +476,13 @@ def rayleigh_frequency(p: SandwichParams, X, mass, load_scale: float) -> float:
     return math.sqrt(k / m_eff)
 
 
-def _damping_alpha(p: SandwichParams, mats, omega: float | None = None) -> float:
-    """alpha = 2 zeta omega at damping_frequency, by default at ``omega`` [rad/s] (the first
-    bending frequency of the mass-scaled model) or, without it, the beam theory's."""
+def _damping_alpha(p: SandwichParams, omega: float) -> float:
+    """alpha = 2 zeta omega [1/s] at damping_frequency, by default at ``omega`` [rad/s], the
+    first bending frequency of the (mass-scaled) model."""
     if p.damping_ratio == 0:
         return 0.0
     if p.damping_frequency is not None:
         omega = 2.0 * math.pi * p.damping_frequency
-    elif omega is None:
-        omega = 2.0 * math.pi * first_frequency(p, mats)
     return 2.0 * p.damping_ratio * omega
 
 
@@ -525,7 +521,8 @@ def _with_boundary_conditions(model: Model, p: SandwichParams) -> Model:
     sets["load"] = nodes_in_box(X, (p.load_x - hz, top_lo[1], None), (p.load_x + hz, top_hi[1], None), tol)
     x0, _, x1, _ = model.info["lattice_box"]
     sets["top_skin"] = nodes_in_box(X, (x0, top_lo[1], 0.0), (x1, top_hi[1], 0.0), tol)
-    cons.append(Constraint("load", sets["load"], (1,), -p.max_displacement, _load_ramp(p, 1.0)))
+    # its ramp is set by build, once the mass-scaled first frequency is known
+    cons.append(Constraint("load", sets["load"], (1,), -p.max_displacement))
     if p.slice == "plane_strain":
         sets["all"] = np.arange(len(X), dtype=np.int64)
         cons.append(Constraint("plane_strain", sets["all"], (2,)))
