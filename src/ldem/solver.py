@@ -316,7 +316,7 @@ def inverted_hexes(model, x) -> np.ndarray:
     h = model.hexes
     if h.n_hex == 0:
         return np.zeros(0, dtype=np.int64)
-    F = np.einsum("eai,eaj->eij", x[h.nodes], h.dNdX[h.type_id])
+    F = np.swapaxes(x[h.nodes], 1, 2) @ h.dNdX[h.type_id]     # sum_a x_a g_a^T, (n_hex, 3, 3)
     return np.flatnonzero(np.linalg.det(F) <= 0.0)
 
 
