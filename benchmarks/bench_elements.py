@@ -3,9 +3,11 @@
 The mesh is the hexahedral part of the paper's three-point-bending model (the default
 sandwich scenario: skins, core, the hole of the lattice; ~10,500 elements). Every
 formulation runs on the same mesh and deformed state (a bending field of strain ~1e-3 plus
-noise, random velocities for the viscous types), today's element (incompatible_modes, the
-24 x 24 kernel ldem.kernels.hex8.hex_forces_chunked) in the same run. Best of ``--repeat``
-batches of 20 calls. On a shared machine the 2-thread figures are noisy.
+noise, random velocities for the viscous types), the default element (incompatible_modes) on
+both kernels: the 24 x 24 matrix kernel ldem.kernels.hex8.hex_forces and the vector kernel
+ldem.kernels.onepoint.point_forces with K = K1 + G^T Kq G (what runs on parallelepipeds), in
+the same run. Best of ``--repeat`` batches of 20 calls. On a shared machine the 2-thread
+figures are noisy.
 
 ``--distort f`` moves every node by up to f times the smallest element size (every element its
 own type, none a parallelepiped: the one-point kernel's general path instead of its affine one).
@@ -24,8 +26,8 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 import numba  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ldem.kernels.hex8 import hex_forces_chunked  # noqa: E402
-from ldem.kernels.onepoint import point_forces_chunked  # noqa: E402
+from ldem.kernels.hex8 import hex_forces  # noqa: E402
+from ldem.kernels.onepoint import point_forces  # noqa: E402
 from ldem.model.elements import hex_set  # noqa: E402
 from ldem.model.formulation import ElementSpec  # noqa: E402
 from ldem.scenarios.sandwich.build import panel_mesh  # noqa: E402
@@ -45,12 +47,13 @@ def best_time(fn, repeat, calls=20) -> float:
     return best
 
 
-def kernel(h, x, v, f_buf, hg_buf):
-    """A call of the force kernel of HexSet h (every element has one formulation)."""
-    if h.specs[0].one_point:
+def kernel(h, x, v, f, hg, matrix):
+    """A call of the force kernel of HexSet h (every element has one formulation), one chunk."""
+    nodes, lo = h.nodes.astype(np.uint32), np.array([0, h.n_hex])
+    if not matrix:
         args = h.point.kernel_args()
-        return lambda: point_forces_chunked(x, v, h.nodes, h.type_id, *args, f_buf, hg_buf)
-    return lambda: hex_forces_chunked(x, X0, h.nodes, h.type_id, h.K, h.dNdX, f_buf)
+        return lambda: point_forces(x, v, nodes, lo, h.type_id, *args, f, hg)
+    return lambda: hex_forces(x, X0, nodes, lo, h.type_id, h.K, h.dNdX, f)
 
 
 def main():
@@ -75,18 +78,22 @@ def main():
     print(f"mesh: {mesh.n_hex} hexahedra, {mesh.n_nodes} nodes, {sets['incompatible_modes'].K.shape[0]} element "
           f"types; affine types of the one-point element: {affine}")
     rows = {}
+    f = np.zeros(X0.shape)
+    hg = np.zeros(X0.shape)
     for nt in (1, 2):
         numba.set_num_threads(nt)
-        f_buf = np.zeros((nt,) + X0.shape)
-        hg_buf = np.zeros((nt,) + X0.shape)
         for name, h in sets.items():
-            t = best_time(kernel(h, x, v, f_buf, hg_buf), args.repeat)
-            rows.setdefault(name, []).append(t / h.n_hex * 1e9)
-    print(f"{'formulation':<34} {'1 thread':>9} {'2 threads':>10}   ns per hex-step")
+            kernels = {name: not (h.specs[0].one_point or h.vector.all())}
+            if name == "incompatible_modes" and h.vector.all():
+                kernels = {name + " (matrix kernel)": True, name + " (vector kernel)": False}
+            for label, matrix in kernels.items():
+                t = best_time(kernel(h, x, v, f, hg, matrix), args.repeat)
+                rows.setdefault(label, []).append(t / h.n_hex * 1e9)
+    print(f"{'formulation':<46} {'1 thread':>9} {'2 threads':>10}   ns per hex-step (one chunk)")
     for name, (t1, t2) in rows.items():
-        print(f"{name:<34} {t1:>9.1f} {t2:>10.1f}")
-    print("incompatible_modes is today's element (ldem.kernels.hex8, 24 x 24 matvec); one_point runs "
-          "ldem.kernels.onepoint")
+        print(f"{name:<46} {t1:>9.1f} {t2:>10.1f}")
+    print("incompatible_modes is the default element: on parallelepipeds it runs on the vector kernel "
+          "(ldem.kernels.onepoint), on other shapes on the 24 x 24 matrix kernel (ldem.kernels.hex8)")
 
 
 if __name__ == "__main__":

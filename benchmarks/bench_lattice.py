@@ -1,24 +1,23 @@
-"""Cost of one LDEM-only explicit step, in ns per bar-step, against the target (<= 7, goal 4).
+"""Cost of a LDEM-only explicit step in ns per bar-step, beside a minimal reference loop of the
+same lattice measured in the same run (targets: <= 7 ns on one thread, goal 4; <= 4 on two).
 
-One step is ldem.dynamics.step.step, what ldem.dynamics.solver.run repeats between outputs: bar
-forces into per-thread buffers, the sum of the buffers fused with the leapfrog update, the
-constrained DOFs (and the prescribed values of the constraints, in Python). Lattices of the paper: (300, 10, 1) modules (45,621 bars, Section
-5.1.1) and (300, 20, 1) (90,641 bars, Section 5.2), core material, left end held, right end
-pulled. Each part is also timed alone, and run() itself with one output at the end (its
-setup - the Lanczos time step - is timed apart and subtracted).
+ldem: ``ldem.dynamics.solver.run`` with one output at the end (its time-step setup excluded):
+the steps in compiled stretches (ldem.kernels.driver: per step one parallel region with the bar
+forces, the leapfrog with mass-proportional damping, the constrained DOFs and the energy
+terms), plus the Python around them; and the driver alone (ldem.dynamics.step.advance).
+The reference: a Numba loop written here, linear springs k (l - L0) on the same bars and the
+leapfrog on the same nodes with the same supports (one square root and one division per bar,
+no history, no energies, one thread): the best that a plain pair-force step does on this
+machine. On a shared machine read the ratio of the two, measured back to back.
 
-The memory-bandwidth bound: the bytes a step streams per bar (bar arrays, history, and the
-node arrays divided by the bars per node) over the bandwidth of a large numpy copy. Results and
-their discussion: docs/performance.md, section "Lattice step".
+Lattices of the paper: (300, 10, 1) modules (45,621 bars, Section 5.1.1) and (300, 20, 1)
+(90,641 bars, Section 5.2), core material, left end held, right end pulled, 5 % damping.
+Results and their discussion: docs/performance.md, "Lattice step".
 
-    python benchmarks/bench_lattice.py                  # OMP_WAIT_POLICY=PASSIVE, 1 and 2 threads
-    python benchmarks/bench_lattice.py --wait-policy ACTIVE
-    python benchmarks/bench_lattice.py --spincount 300000   # PASSIVE, but spin 300k iterations first
-    python benchmarks/bench_lattice.py --steps 2000 --repeats 5 --threads 2 --shapes 300x10x1
+    python benchmarks/bench_lattice.py [--steps 2000] [--repeats 5] [--threads 1 2] [--shapes 300x10x1,300x20x1]
 
-Wall times are the best of ``--repeats`` (the machine may be shared); "CPU" is the process CPU
-time of the whole step (all threads), the cost without waiting for a shared core. About two
-minutes.
+Wall times are the best of ``--repeats``; "CPU" is the process CPU time of run() (all
+threads). About a minute.
 """
 
 from __future__ import annotations
@@ -28,42 +27,28 @@ import os
 import sys
 import time
 
+import numba
+import numba as nb
+import numpy as np
+
+from ldem.dynamics.solver import SolverSettings, run
+from ldem.dynamics.state import State
+from ldem.dynamics.step import Workspace, advance
+from ldem.dynamics.timestep import critical_time_step
+from ldem.model import (BoundaryConditions, Box, Constraint, LatticePart, Parts, Ramp, assemble, cubic_lattice,
+                        lattice_bars, preset)
+from ldem.model.boundary import LoadMeasure
+
+TARGET, GOAL = 7.0, 4.0  # ns per bar-step, one thread
+
 
 def parse():
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--steps", type=int, default=1000)
+    p.add_argument("--steps", type=int, default=2000)
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--threads", type=int, nargs="+", default=[1, 2])
-    p.add_argument("--wait-policy", default="PASSIVE", choices=["PASSIVE", "ACTIVE"],
-                   help="OMP_WAIT_POLICY (importing ldem sets PASSIVE unless it is set)")
-    p.add_argument("--spincount", type=int, default=None,
-                   help="GOMP_SPINCOUNT: iterations a waiting thread spins before it sleeps; "
-                        "overrides the wait policy (libgomp's own default is 300000)")
     p.add_argument("--shapes", default="300x10x1,300x20x1")
     return p.parse_args()
-
-
-ARGS = parse()
-os.environ["OMP_WAIT_POLICY"] = ARGS.wait_policy     # must precede the first parallel call
-if ARGS.spincount is not None:
-    os.environ["GOMP_SPINCOUNT"] = str(ARGS.spincount)
-
-import numba  # noqa: E402
-import numpy as np  # noqa: E402
-
-from ldem.dynamics.solver import SolverSettings, run  # noqa: E402
-from ldem.dynamics.state import State  # noqa: E402
-from ldem.dynamics.step import Workspace, step  # noqa: E402
-from ldem.dynamics.timestep import critical_time_step  # noqa: E402
-from ldem.kernels.bars import bar_forces  # noqa: E402
-from ldem.kernels.constraints import apply_constraints  # noqa: E402
-from ldem.kernels.integrate import sum_and_leapfrog  # noqa: E402
-from ldem.model import (BoundaryConditions, Box, Constraint, LatticePart, Parts, Ramp, assemble,  # noqa: E402
-                        cubic_lattice, lattice_bars, preset)
-from ldem.model.boundary import LoadMeasure  # noqa: E402
-
-TARGET, GOAL = 7.0, 4.0  # ns per bar-step
-LAUNCH = {}
 
 
 def build(shape, L=1e-3):
@@ -78,132 +63,115 @@ def build(shape, L=1e-3):
                     bcs=BoundaryConditions(sets, cons, load=LoadMeasure("pull")))
 
 
-class Stepper:
-    """ldem.dynamics.step.step, and each of its parts callable alone."""
-
-    def __init__(self, model, dt):
-        self.model, self.dt = model, dt
-        self.state = State.initial(model)
-        self.work = Workspace.of(model)
-
-    def forces(self):
-        b, s = self.model.bars, self.state
-        bar_forces(s.x, b.nodes, b.L0, b.EA, b.eps_p, b.eps_u, s.eps_hist, s.break_step, s.step, int(b.law),
-                   self.work.f_buf)
-
-    def update(self):
-        s, w = self.state, self.work
-        sum_and_leapfrog(s.x, s.v, w.f_buf, w.f_int, w.f_ext, w.inv_mass, w.free, self.dt, 0.0)
-
-    def constrain(self):
-        s, w = self.state, self.work
-        group_u = np.array([k.value((s.step + 1) * self.dt) for k in self.model.constraints])
-        apply_constraints(s.x, s.v, self.model.X, w.f_int, w.f_ext, w.inv_mass, w.c_node, w.c_comp,
-                          w.c_group, s.c_vel, group_u, self.dt, 0.0, w.reaction)
-
-    def step(self):
-        step(self.model, self.state, self.dt, work=self.work)
+@nb.njit(cache=True, fastmath={"contract"}, error_model="numpy")
+def reference_loop(x, v, f, bars, k, L0, inv_mass, free, dt, c1, n_steps):
+    """n_steps of linear springs k (l - L0) on ``bars`` and the damped leapfrog on every node."""
+    for _ in range(n_steps):
+        for j in range(bars.shape[0]):
+            a, b = bars[j, 0], bars[j, 1]
+            dx = x[b, 0] - x[a, 0]
+            dy = x[b, 1] - x[a, 1]
+            dz = x[b, 2] - x[a, 2]
+            length = np.sqrt(dx * dx + dy * dy + dz * dz)
+            g = k[j] * (length - L0[j]) / length
+            f[a, 0] += g * dx
+            f[a, 1] += g * dy
+            f[a, 2] += g * dz
+            f[b, 0] -= g * dx
+            f[b, 1] -= g * dy
+            f[b, 2] -= g * dz
+        for i in range(x.shape[0]):
+            w = dt * inv_mass[i]
+            for d in range(3):
+                v[i, d] = (c1 * v[i, d] + w * f[i, d]) * free[i, d]
+                x[i, d] += dt * v[i, d]
+                f[i, d] = 0.0
 
 
-def best_time(fn, n, repeats, cpu=None):
-    """Best wall time of n calls over ``repeats``; the best process CPU time goes to cpu[0]."""
-    best, best_cpu = np.inf, np.inf
+class Reference:
+    """:func:`reference_loop` on the model's bars and nodes (stretched 0.1 %: loaded springs)."""
+
+    def __init__(self, model, dt, alpha):
+        b = model.bars
+        work = Workspace.of(model, 1)
+        self.free = np.ones((model.n_nodes, 3))
+        for d in range(3):
+            self.free[work.fixed & (1 << d) != 0, d] = 0.0
+        self.x, self.v, self.f = model.X.copy(), np.zeros((model.n_nodes, 3)), np.zeros((model.n_nodes, 3))
+        self.x[:, 0] *= 1.001
+        self.bars, self.k, self.L0, self.inv_m = b.nodes.astype(np.uint32), b.EA / b.L0, b.L0, work.inv_mass
+        self.dt, self.c1 = dt, (1 - 0.5 * alpha * dt) / (1 + 0.5 * alpha * dt)
+        self(2)
+
+    def __call__(self, n):
+        reference_loop(self.x, self.v, self.f, self.bars, self.k, self.L0, self.inv_m, self.free, self.dt, self.c1, n)
+
+
+class Driver:
+    """n steps of ldem.dynamics.step.advance (the compiled driver) on the model."""
+
+    def __init__(self, model, dt, alpha):
+        self.model, self.dt, self.alpha = model, dt, alpha
+        self.work, self.state = Workspace.of(model), State.initial(model)
+        self(2)
+
+    def __call__(self, n):
+        advance(self.model, self.state, self.dt, n, self.work, alpha=self.alpha)
+
+
+class Run:
+    """run() for n steps and one output at the end (its time-step setup excluded)."""
+
+    def __init__(self, model, dt, alpha, report):
+        self.model, self.dt, self.alpha, self.report = model, dt, alpha, report
+        self(2)
+
+    def __call__(self, n):
+        run(self.model, SolverSettings(t_end=n * self.dt, dt=self.dt, damping_alpha=self.alpha,
+                                       output_interval=10 * n), dt_report=(self.dt, self.report))
+
+
+def best_times(cases: dict, n, repeats) -> dict:
+    """{name: (best wall [s], best process CPU [s])} of n steps, the cases taken in turn in each
+    repeat (so that a slow spell of the shared machine hits all of them)."""
+    best = {k: (np.inf, np.inf) for k in cases}
     for _ in range(repeats):
-        t0, c0 = time.perf_counter(), time.process_time()
-        for _ in range(n):
-            fn()
-        best = min(best, time.perf_counter() - t0)
-        best_cpu = min(best_cpu, time.process_time() - c0)
-    if cpu is not None:
-        cpu[0] = best_cpu
+        for name, fn in cases.items():
+            t0, c0 = time.perf_counter(), time.process_time()
+            fn(n)
+            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+            best[name] = (min(best[name][0], wall), min(best[name][1], cpu))
     return best
 
 
-def bandwidth_GBs(n_bytes=400_000_000, repeats=5):
-    """Bandwidth of a large numpy copy [GB/s], counting read + write."""
-    a = np.ones(n_bytes // 8)
-    b = np.empty_like(a)
-    best = min(_timed(np.copyto, b, a) for _ in range(repeats))
-    return 2 * a.nbytes / best / 1e9
-
-
-def launch_overhead_us(n=2000):
-    """Wall time of one call of a parallel kernel on a single node [us] (thread wake-up)."""
-    f_buf = np.zeros((numba.get_num_threads(), 1, 3))
-    x, v, f, f_ext, free = (np.zeros((1, 3)) for _ in range(5))
-    inv_m = np.ones(1)
-    call = (lambda: sum_and_leapfrog(x, v, f_buf, f, f_ext, inv_m, free, 1e-9, 0.0))  # noqa: E731
-    call()
-    return best_time(call, n, 3) / n * 1e6
-
-
-def _timed(fn, *args):
-    t0 = time.perf_counter()
-    fn(*args)
-    return time.perf_counter() - t0
-
-
-def bytes_per_bar_step(n_bars, n_nodes, n_chunks):
-    """Bytes streamed per bar and step, each array read (and written) once."""
-    per_bar = 16 + 4 * 8 + 2 * 8              # nodes; L0, EA, eps_p, eps_u; eps_hist r+w (break_step is
-    #                                           read only once h >= eps_u: short-circuit)
-    per_node = (24                             # x read by the bar kernel
-                + n_chunks * 24 * 3            # f_buf: scattered into (r+w), read and zeroed by the sum
-                + 24                           # f_int written by the sum
-                + 24 * 4 + 24 + 8 + 24)        # leapfrog: x, v r+w; f_ext; inv_mass; free
-    return per_bar + per_node * n_nodes / n_bars
-
-
 def main():
-    shapes = [tuple(int(v) for v in s.split("x")) for s in ARGS.shapes.split(",")]
-    bw = bandwidth_GBs()
-    print(f"OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY')}  "
-          f"GOMP_SPINCOUNT={os.environ.get('GOMP_SPINCOUNT', 'unset')}  numba {numba.__version__} "
-          f"threading layer {numba.config.THREADING_LAYER}  cpus {os.cpu_count()}  "
-          f"load average {os.getloadavg()[0]:.2f}  copy bandwidth {bw:.1f} GB/s  "
-          f"steps {ARGS.steps}  best of {ARGS.repeats}")
+    args = parse()
+    shapes = [tuple(int(v) for v in s.split("x")) for s in args.shapes.split(",")]
+    print(f"OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY')}  GOMP_SPINCOUNT={os.environ.get('GOMP_SPINCOUNT')}  "
+          f"numba {numba.__version__} ({numba.config.THREADING_LAYER})  cpus {os.cpu_count()}  "
+          f"load average {os.getloadavg()[0]:.2f}  steps {args.steps}  best of {args.repeats}")
     print()
-    print("| lattice | bars | threads | ms / 1000 steps | ns / bar-step | CPU ns / bar-step | bar forces | "
-          "sum + leapfrog | constraints | run() | bandwidth bound | target 7 (goal 4) |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| lattice | bars | threads | run() ns / bar-step | CPU ns / bar-step | driver ns / bar-step | "
+          "reference loop (1 thread) | ratio run() / reference | target 7 (1 thread), 4 (2) |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for shape in shapes:
         model = build(shape)
         report = critical_time_step(model)
         dt = 0.9 * report.dt_critical
-        nb_ = model.bars.n_bars
-        for threads in ARGS.threads:
+        alpha = 2 * 0.05 * 2 * np.pi * 5e3
+        nb_, n = model.bars.n_bars, args.steps
+        ns = lambda t: t / (n * nb_) * 1e9   # noqa: E731
+        for threads in args.threads:
             numba.set_num_threads(threads)
-            st = Stepper(model, dt)
-            st.step()                                  # compile / warm up
-            n = ARGS.steps
-            cpu = [0.0]
-            t_step = best_time(st.step, n, ARGS.repeats, cpu)
-            parts = {name: best_time(getattr(st, name), n, ARGS.repeats)
-                     for name in ("forces", "update", "constrain")}
-            t_run = _run_time(model, dt, report, n, ARGS.repeats)
-            ns = lambda t: t / (n * nb_) * 1e9   # noqa: E731
-            launch = launch_overhead_us()
-            bound = bytes_per_bar_step(nb_, model.n_nodes, threads) / (bw * 1e9) * 1e9
-            verdict = "goal" if ns(t_step) <= GOAL else ("ok" if ns(t_step) <= TARGET else "over")
-            LAUNCH[threads] = launch
-            print(f"| {shape} | {nb_:,} | {threads} | {t_step / n * 1e6:.1f} | {ns(t_step):.2f} | {ns(cpu[0]):.2f} | "
-                  f"{ns(parts['forces']):.2f} | {ns(parts['update']):.2f} | "
-                  f"{ns(parts['constrain']):.2f} | {ns(t_run):.2f} | {bound:.2f} | {verdict} |", flush=True)
-        ratio = report.dt_critical / report.parts["lattice core (eq. 4: L_d / C_p)"]
-        print(f"|   | dt_crit = {report.dt_critical:.4g} s = {ratio:.3f} x eq. 4 | | | | | | | | | | |")
-    print()
-    print("parallel launch overhead [us per call]: " + ", ".join(f"{t} threads {v:.1f}" for t, v in LAUNCH.items()))
-
-
-def _run_time(model, dt, report, n, repeats):
-    """Wall time of run() for n steps and one output, setup (time step) excluded."""
-    best = np.inf
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        run(model, SolverSettings(t_end=n * dt, dt=dt, output_interval=10 * n), dt_report=(dt, report))
-        best = min(best, time.perf_counter() - t0)
-    return best
-
+            cases = dict(run=Run(model, dt, alpha, report), driver=Driver(model, dt, alpha),
+                         reference=Reference(model, dt, alpha))
+            t = best_times(cases, n, args.repeats)
+            target = TARGET if threads == 1 else GOAL
+            t_run = t["run"][0]
+            verdict = "goal" if threads == 1 and ns(t_run) <= GOAL else ("ok" if ns(t_run) <= target else "over")
+            print(f"| {shape} | {nb_:,} | {threads} | {ns(t_run):.2f} | {ns(t['run'][1]):.2f} | "
+                  f"{ns(t['driver'][0]):.2f} | {ns(t['reference'][0]):.2f} | {t_run / t['reference'][0]:.2f} | "
+                  f"{verdict} |", flush=True)
 
 if __name__ == "__main__":
     sys.exit(main())

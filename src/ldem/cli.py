@@ -18,6 +18,7 @@ import numba  # noqa: E402
 
 from ldem import __version__  # noqa: E402
 from ldem.demo import run_demo  # noqa: E402
+from ldem.dynamics.threads import ONE_THREAD_BELOW  # noqa: E402
 from ldem.errors import InputError, InstabilityError  # noqa: E402
 from ldem.io.atomic import write_json  # noqa: E402
 from ldem.io.config import read_toml  # noqa: E402
@@ -34,6 +35,8 @@ from ldem.scenarios.generic import build_materials, parse_config  # noqa: E402
 
 EXIT_INPUT = 2
 EXIT_UNSTABLE = 3
+THREADS_HELP = (f"Numba threads (default: 1 for a model below {ONE_THREAD_BELOW:,} bars + hexahedra, else all cores "
+                "or NUMBA_NUM_THREADS)")
 
 
 def _fail_input(err: InputError) -> int:
@@ -88,12 +91,13 @@ def cmd_run(args) -> int:
     every_s = 60.0 * args.checkpoint_minutes if args.checkpoint_minutes else None
     if len(seeds) > 1:
         run_realizations(data, out, seeds, progress=not args.quiet, resume=args.resume, force=args.force,
-                         checkpoint_every_steps=args.checkpoint_steps, checkpoint_every_s=every_s)
+                         checkpoint_every_steps=args.checkpoint_steps, checkpoint_every_s=every_s,
+                         threads=args.threads)
         return 0
     prep = prepare(with_overrides(data, seeds[0] if seeds else None), progress=not args.quiet)
     print(time_step_line(prep))
     summary = execute(prep, out, resume=args.resume, force=args.force, checkpoint_every_steps=args.checkpoint_steps,
-                      checkpoint_every_s=every_s)
+                      checkpoint_every_s=every_s, threads=args.threads)
     print(f"summary: {out / 'summary.json'}")
     print(f"history: {out / 'history.csv'}  broken bars: {out / 'broken_bars.csv'}")
     for png in sorted(out.glob("*.png")):
@@ -175,12 +179,12 @@ def cmd_plot(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    run_demo(args.out, quiet=args.quiet)
+    run_demo(args.out, quiet=args.quiet, threads=args.threads)
     return 0
 
 
 def cmd_check(args) -> int:
-    r = check(read_toml(args.config))
+    r = check(read_toml(args.config), threads=args.threads)
     print(f"{args.config}: valid")
     print(f"  {r['n_nodes']} nodes, {r['n_bars']} bars, {r['n_hex']} hexahedra "
           f"({r['n_tied_nodes']} lattice nodes tied to mesh nodes)")
@@ -251,7 +255,7 @@ def make_parser() -> argparse.ArgumentParser:
     r.add_argument("--checkpoint-minutes", type=float, default=10.0,
                    help="save a checkpoint every M minutes of wall time (default 10; 0: only when stopped)")
     r.add_argument("--checkpoint-steps", type=int, help="save a checkpoint every N steps")
-    r.add_argument("--threads", type=int, help="Numba threads (default: all cores, or NUMBA_NUM_THREADS)")
+    r.add_argument("--threads", type=int, help=THREADS_HELP)
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=cmd_run)
 
@@ -268,7 +272,7 @@ def make_parser() -> argparse.ArgumentParser:
     k = sub.add_parser("check", help="validate and build a config, print its size, time step and run time; "
                                      "write nothing")
     k.add_argument("config")
-    k.add_argument("--threads", type=int, help="Numba threads (default: all cores, or NUMBA_NUM_THREADS)")
+    k.add_argument("--threads", type=int, help=THREADS_HELP)
     k.set_defaults(func=cmd_check)
 
     w = sub.add_parser("sweep", help="run seeds and parameter variations as independent tasks on Dask")
@@ -292,7 +296,7 @@ def make_parser() -> argparse.ArgumentParser:
 
     d = sub.add_parser("demo", help="the README's main job: a reduced run that finishes in minutes")
     d.add_argument("--out", default="ldem-demo", help="output directory (default ldem-demo)")
-    d.add_argument("--threads", type=int, help="Numba threads (default: all cores, or NUMBA_NUM_THREADS)")
+    d.add_argument("--threads", type=int, help=THREADS_HELP)
     d.add_argument("-q", "--quiet", action="store_true")
     d.set_defaults(func=cmd_demo)
     return p

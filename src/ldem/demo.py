@@ -26,10 +26,11 @@ def demo_config() -> Path:
     return path
 
 
-def run_demo(out_dir, quiet=False) -> dict:
-    """Run the demo into ``out_dir`` and print where the results are."""
+def run_demo(out_dir, quiet=False, threads=None) -> dict:
+    """Run the demo into ``out_dir`` and print where the results are (threads: Numba threads,
+    None: ldem.dynamics.threads.default_threads)."""
     out = Path(out_dir)
-    s = run_file(demo_config(), out, progress=not quiet, force=True)   # a demo replaces the last demo
+    s = run_file(demo_config(), out, progress=not quiet, force=True, threads=threads)   # replaces the last demo
     P, d = reference_means("three_point")["tests T1-T3"]
     print(f"demo: three-point bending of a sandwich panel (reduced), {s['n_bars']} bars, {s['n_hex']} hexes")
     print(f"  peak load {s['peak_load_kN']:.2f} kN at d = {s['max_deflection_mm']:.1f} mm "

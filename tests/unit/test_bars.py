@@ -13,10 +13,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ldem.kernels.bars import DAMAGE, RESIDUAL, bar_energies, bar_forces
+from ldem.kernels.bars import DAMAGE, RESIDUAL, bar_energies
 from ldem.kernels.reference import bar_forces_ref
 from ldem.model.lattice import cubic_lattice
 from ldem.model.materials import calibrate, preset
+from tests.support import kernels
 
 EP, EU = 0.02, 0.10
 REL = 1e-12
@@ -32,7 +33,6 @@ class OneBar:
         self.eps_hist = np.zeros(1)
         self.break_step = np.full(1, -1, np.int64)
         self.law = law
-        self.f_buf = np.zeros((1, 2, 3))
         self.step = 0
 
     def x(self, eps):
@@ -40,11 +40,9 @@ class OneBar:
 
     def strain(self, eps):
         """Impose ``eps``; returns s = force / EA (tension positive), advancing the history."""
-        self.f_buf[:] = 0.0
-        bar_forces(self.x(eps), self.bars, self.L0, self.EA, self.eps_p, self.eps_u, self.eps_hist,
-                   self.break_step, self.step, self.law, self.f_buf)
+        f = kernels.bar_forces(self.x(eps), self.bars, self.L0, self.EA, self.eps_p, self.eps_u, self.eps_hist,
+                               self.break_step, self.step, self.law)
         self.step += 1
-        f = self.f_buf[0]
         assert np.allclose(f[0], -f[1], rtol=0, atol=1e-15 * self.EA[0])
         return f[1, 0] / self.EA[0]
 
@@ -101,8 +99,10 @@ def test_a_broken_bar_carries_no_tension_and_compression_only_below_its_residual
     bar = OneBar()
     bar.path(np.linspace(0.0, 0.12, 121))
     assert bar.eps_hist[0] == EU
-    for e in (0.5, 0.12, 0.105, EU):
-        assert bar.strain(e) == 0.0                 # open crack: no force at l >= L0 (1 + eps_u)
+    for e in (0.5, 0.12, 0.105):
+        assert bar.strain(e) == 0.0                 # open crack: no force at l > L0 (1 + eps_u)
+    # at l = L0 (1 + eps_u) the strain l / L0 - 1 is eps_u to its rounding (1e-16): no tension
+    assert -4e-16 <= bar.strain(EU) <= 0.0
     for e in (0.09, 0.02, -0.03):
         assert bar.strain(e) == pytest.approx(e - EU, rel=REL)   # closed back: compression
     assert bar.eps_hist[0] == EU
@@ -197,11 +197,10 @@ def random_case(rng, law, shape=None):
 
 
 def kernel(lat, x, EA, eps_p, eps_u, hist, law, n_chunks=1, step=7):
-    f_buf = np.zeros((n_chunks, lat.n_nodes, 3))
     h = hist.copy()
     brk = np.full(lat.n_bars, -1, np.int64)
-    bar_forces(x, lat.bars, lat.rest_length, EA, eps_p, eps_u, h, brk, step, law, f_buf)
-    return f_buf.sum(axis=0), h, brk
+    f = kernels.bar_forces(x, lat.bars, lat.rest_length, EA, eps_p, eps_u, h, brk, step, law, n_chunks)
+    return f, h, brk
 
 
 @pytest.mark.parametrize("law", [RESIDUAL, DAMAGE])
@@ -279,13 +278,11 @@ class OneBarArray:
         self.eps_hist = np.zeros(n)
         self.brk = np.full(n, -1, np.int64)
         self.eps = np.zeros(n)
-        self.f_buf = np.zeros((2, 2 * n, 3))
 
     def strain(self, eps):
         self.eps = eps
         x = np.zeros((2 * self.n, 3))
         x[1::2, 0] = self.L0 * (1 + eps)
-        self.f_buf[:] = 0
-        bar_forces(x, self.bars, self.L0, self.EA, self.eps_p, self.eps_u, self.eps_hist, self.brk, 0,
-                   self.law, self.f_buf)
-        return self.f_buf.sum(axis=0)[1::2, 0] / self.EA
+        f = kernels.bar_forces(x, self.bars, self.L0, self.EA, self.eps_p, self.eps_u, self.eps_hist, self.brk, 0,
+                               self.law, n_chunks=2)
+        return f[1::2, 0] / self.EA

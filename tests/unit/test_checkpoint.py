@@ -121,7 +121,7 @@ def test_checkpoint_holds_every_state_array_and_scalar(tmp_path):
     assert resumed.step == 1234 and ck.watch() == watch
     # the force buffers are not state: a resumed run starts with fresh ones
     work = Workspace.of(prep.model, n_chunks=3)
-    assert work.f_buf.shape == (3, prep.model.n_nodes, 3) and not work.f_buf.any()
+    assert work.n_chunks == 3 and work.f.shape == (work.part.n_rows, 3) and not work.f.any()
 
 
 def test_a_failed_save_leaves_the_last_good_checkpoint(tmp_path, monkeypatch):

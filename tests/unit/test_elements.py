@@ -13,12 +13,15 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from ldem.dynamics.state import State, elastic_energies
+from ldem.dynamics.step import Workspace, internal_forces
 from ldem.errors import InputError
 from ldem.kernels import hex8, onepoint, reference
 from ldem.model import ElementSpec, Material, Parts, assemble
 from ldem.model.elements import element_matrices, element_types, hex_set, hex_stiffness_batch
 from ldem.model.hourglass import HOURGLASS_BASE, centre_gradients, lame, mean_gradients
 from ldem.model.mesh import NODE_SIGNS, HexMesh, merge_meshes, structured_hex_mesh
+from tests.support import kernels
 
 E, NU, RHO = 7.0e9, 0.33, 1800.0
 SPECS = {"IM": ElementSpec(), "SR": ElementSpec("selective_reduced"),
@@ -357,10 +360,7 @@ def one_point_set(X, hexes, spec):
 
 
 def kernel_forces(h, x, v, n_chunks=1):
-    f = np.zeros((n_chunks,) + x.shape)
-    hg = np.zeros((n_chunks,) + (x.shape if h.has_viscous else (0, 3)))
-    onepoint.point_forces_chunked(x, v, h.nodes, h.type_id, *h.point.kernel_args(), f, hg)
-    return f.sum(axis=0), hg.sum(axis=0)
+    return kernels.point_forces(x, v, h.nodes, h.type_id, h.point.kernel_args(), h.has_viscous, n_chunks)
 
 
 @pytest.mark.parametrize("kind", ["boxes", "rotated", "distorted"])   # affine path (box blocks of Kq
@@ -392,10 +392,8 @@ def test_kernel_parity(t, kind):
         assert np.abs(f - f_ref).max() <= 1e-10 * scale
         if h.has_viscous:
             assert np.abs(hg - hg_ref).max() <= 1e-10 * scale
-    buf = np.zeros((1,) + x.shape)
-    hex8.hex_forces_chunked(x, X, h.nodes, h.type_id, h.K, p.b, buf)
+    f_mat = kernels.hex_forces(x, X, h.nodes, h.type_id, h.K, p.b)
     C = h.damping_matrices()[h.type_id]
-    f_mat = buf[0]
     np.add.at(f_mat, h.nodes, np.einsum("eij,ej->ei", C, v[h.nodes].reshape(-1, 24)).reshape(-1, 8, 3))
     assert np.abs(f_mat - f_ref).max() <= 1e-10 * scale
     el, hg_e = onepoint.point_energies(x, h.nodes, h.type_id, *p.energy_args())
@@ -449,25 +447,24 @@ def test_kernel_viscous_force_of_a_prescribed_hourglass_velocity(t):
 
 
 def test_mixed_model_dispatch_and_energies():
-    """A mesh of two halves, one_point type 6 and incompatible_modes: internal_forces is the
-    sum of both kernels on their elements, elastic_energies the sum of both, with the
-    one-point elements' own hourglass energy reported apart (1e-12 rel.)."""
-    from ldem.dynamics.state import State, elastic_energies
-    from ldem.dynamics.step import internal_forces
+    """A mesh of two halves, one_point type 6 and incompatible_modes (boxes: both on the vector
+    kernel): internal_forces and elastic_energies are those of the 24 x 24 matrices, with the
+    one-point elements' own hourglass energy reported apart (1e-10 rel.)."""
     lines = np.linspace(0.0, 4e-3, 5)
     mesh = structured_hex_mesh(lines, lines[:3], lines[:2], np.repeat([0, 1], 2)[:, None, None] * np.ones((4, 2, 1), int),
                                ("a", "b"))
     mats = (Material("a", E=E, nu=NU, rho=RHO), Material("b", E=E / 2, nu=0.25, rho=RHO))
     model = assemble(Parts(mats, None, mesh.with_specs({"a": ElementSpec("one_point", 6, 0.5)})))
     h = model.hexes
-    assert h.point_group.n_hex == 4 and h.matrix_group.n_hex == 4
+    assert h.point_group.n_hex == 4 and h.modes_group.n_hex == 4 and h.vector_group.n_hex == 8
+    assert h.matrix_group.n_hex == 0          # boxes: the incompatible-mode elements run on the vector kernel
     rng = np.random.default_rng(3)
     state = State.initial(model)
     state.x = model.X + 1e-6 * rng.normal(size=model.X.shape)
-    f = np.zeros((2, model.n_nodes, 3))
-    internal_forces(model, state, f)
+    work = Workspace.of(model, 2)
+    internal_forces(model, state, work)
     ref = reference.hex_forces_ref(state.x, model.X, h.nodes, h.type_id, h.K, h.dNdX)   # boxes: b = dNdX
-    assert np.abs(f.sum(axis=0) - ref).max() <= 1e-10 * np.abs(ref).max()
+    assert np.abs(work.f[:model.n_nodes] - ref).max() <= 1e-10 * np.abs(ref).max()
     e = elastic_energies(model, state)
     e_ref = reference.hex_energies_ref(state.x, model.X, h.nodes, h.type_id, h.K, h.K1)
     one = h.one_point
@@ -571,3 +568,34 @@ def test_hourglass_check_of_a_run(caplog):
     hist["hourglass_damping_J"] = np.zeros(4)
     assert hourglass_summary(sc.model, hist)["hourglass_energy_warning"] is None
     assert hourglass_summary(from_config(generic([BLOCK])).model, hist) == {}
+
+
+@pytest.mark.parametrize("kind", ["boxes", "rotated", "distorted"])
+def test_incompatible_modes_run_on_the_vector_kernel_with_their_own_stiffness(kind):
+    """The default element on parallelepipeds (boxes, rotated) runs on the vector kernel with
+    K = K1 + G^T Kq G (ldem.model.elements.modes_point_data): its forces are those of the
+    24 x 24 matrix kernel (hex8, R from the centre gradients) to 1e-12 of the largest force,
+    on a strained, rotated, translated mesh, with 1 and 3 chunks; its energies those of
+    hex8.hex_energies (1e-12). Distorted elements stay on the matrix kernel."""
+    amp = 0.2 if kind == "distorted" else 0.0
+    X, hexes, rng = random_mesh(21, amp)
+    if kind == "rotated":
+        X = X @ Rotation.from_rotvec([0.2, 0.4, -0.3]).as_matrix().T
+    h = one_point_set(X, hexes, ElementSpec())
+    assert h.vector.all() == (kind != "distorted") and h.vector.any() == (kind != "distorted")
+    if kind == "distorted":
+        return
+    assert set(h.point.hg_kind) == {3 if kind == "boxes" else 2}          # box blocks, or the full Kq
+    G = np.einsum("nxa,ij->nxiaj", h.point.gamma, np.eye(3)).reshape(-1, 12, 24)
+    split = np.einsum("nia,nij,njb->nab", G, h.point.Kq, G)
+    assert np.abs(h.K1 + split - h.K).max() <= 1e-12 * np.abs(h.K).max()
+    Q = Rotation.from_rotvec([0.7, -1.9, 1.1]).as_matrix()
+    x = (X + 1e-5 * rng.normal(size=X.shape)) @ Q.T + np.array([1e-3, 2e-3, 0.0])
+    f_mat = kernels.hex_forces(x, X, h.nodes, h.type_id, h.K, h.dNdX)
+    for n_chunks in (1, 3):
+        f_vec, _ = kernels.point_forces(x, np.zeros_like(x), h.nodes, h.type_id, h.point.kernel_args(), False,
+                                        n_chunks)
+        assert np.abs(f_vec - f_mat).max() <= 1e-12 * np.abs(f_mat).max()
+    el, hg = onepoint.point_energies(x, h.nodes, h.type_id, *h.point.energy_args())
+    el_mat, hg_mat = hex8.hex_energies(x, X, h.nodes, h.type_id, h.K, h.K1)
+    assert el == pytest.approx(el_mat, rel=1e-12) and hg == pytest.approx(hg_mat, rel=1e-12, abs=1e-12 * el_mat)

@@ -18,6 +18,7 @@ from ldem.model.elements import element_types, hex_stiffness, hex_stiffness_batc
 from ldem.model.mesh import (NODE_SIGNS, HexMesh, centre_gradients, characteristic_length,
                              dilatational_wave_speed, graded_lines, hex_critical_time_steps,
                              hex_volumes, lumped_masses, structured_hex_mesh, uniform_lines)
+from tests.support import kernels
 
 E, NU = 7.0e9, 0.33
 
@@ -55,9 +56,7 @@ def one_element(Xe, E=E, nu=NU):
 
 def hex_forces(x, X, hexes, tid, K, g, n_chunks=1):
     """Internal forces (n_nodes, 3) [N]: the chunked kernel into n_chunks buffers, summed."""
-    buf = np.zeros((n_chunks,) + np.shape(x))
-    hex8.hex_forces_chunked(x, X, hexes, tid, K, g, buf)
-    return buf.sum(axis=0)
+    return kernels.hex_forces(x, X, hexes, tid, K, g, n_chunks)
 
 
 def forces(x, Xe, data):
@@ -310,12 +309,11 @@ def random_state(seed, n=(3, 2, 2), amp=0.2, strain=1e-2):
 def test_numba_matches_numpy_reference(seed):
     x, X, hexes, tid, K, K1, g, E_h, nu_h = random_state(seed)
     ref = reference.hex_forces_ref(x, X, hexes, tid, K, g)
-    f = np.ones((1,) + x.shape)                          # kernels add into f
-    hex8.hex_forces_chunked(x, X, hexes, tid, K, g, f)
-    assert np.abs(f[0] - 1.0 - ref).max() <= 1e-10 * np.abs(ref).max()
-    buf = np.zeros((3,) + x.shape)
-    hex8.hex_forces_chunked(x, X, hexes, tid, K, g, buf)
-    assert np.abs(buf.sum(axis=0) - ref).max() <= 1e-10 * np.abs(ref).max()
+    f = np.ones_like(x)                                   # kernels add into f
+    hex8.hex_forces(x, X, hexes.astype(np.uint32), np.array([0, len(hexes)]), tid, K, g, f)   # one chunk
+    assert np.abs(f - 1.0 - ref).max() <= 1e-10 * np.abs(ref).max()
+    f3 = hex_forces(x, X, hexes, tid, K, g, n_chunks=3)
+    assert np.abs(f3 - ref).max() <= 1e-10 * np.abs(ref).max()
     el, hg = hex8.hex_energies(x, X, hexes, tid, K, K1)
     el_ref, hg_ref = reference.hex_energies_ref(x, X, hexes, tid, K, K1)
     assert el == pytest.approx(el_ref, rel=1e-10) and hg == pytest.approx(hg_ref, rel=1e-10)
@@ -325,7 +323,7 @@ def test_numba_matches_numpy_reference(seed):
 
 
 def test_numba_matches_numpy_on_larger_mesh():
-    """More elements, split into N_CHUNKS parallel chunks, each with its own force buffer."""
+    """More elements, split into N_CHUNKS parallel chunks of nodes (ldem.kernels.owned)."""
     x, X, hexes, tid, K, K1, g, *_ = random_state(9, n=(6, 5, 4), strain=1e-3)
     ref = reference.hex_forces_ref(x, X, hexes, tid, K, g)
     f = hex_forces(x, X, hexes, tid, K, g, n_chunks=hex8.N_CHUNKS)

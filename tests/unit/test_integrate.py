@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from ldem.dynamics.state import kinetic_energy
-from ldem.kernels.integrate import sum_and_leapfrog
-from ldem.kernels.reference import sum_and_leapfrog_ref
+from ldem.kernels.reference import leapfrog_ref
+from tests.support import kernels
 
 REL = 1e-12
 
@@ -32,10 +32,9 @@ def random_nodes(rng, n):
     return x, v, f_int, f_ext, inv_mass, free
 
 
-def leapfrog(x, v, f_int, f_ext, inv_mass, free, dt, alpha):
-    """The time update with the internal forces f_int given as a single force buffer."""
-    f_out = np.empty_like(f_int)
-    return sum_and_leapfrog(x, v, f_int[None].copy(), f_out, f_ext, inv_mass, free, dt, alpha)
+def leapfrog(x, v, f_int, f_ext, inv_mass, free, dt, alpha, n_chunks=1):
+    """The time update (ldem.kernels.integrate.update) with internal forces f_int."""
+    return kernels.leapfrog(x, v, f_int, f_ext, inv_mass, free, dt, alpha, n_chunks)
 
 
 @pytest.mark.parametrize("alpha", [0.0, 37.0])
@@ -43,26 +42,16 @@ def test_leapfrog_matches_reference(alpha):
     rng = np.random.default_rng(5)
     x, v, f_int, f_ext, inv_mass, free = random_nodes(rng, 1001)
     dt = 1e-3
-    x_ref, v_ref, _, p_ref, k_ref = sum_and_leapfrog_ref(x, v, f_int[None], f_ext, inv_mass, free, dt, alpha)
-    x1, v1 = x.copy(), v.copy()
-    power, kinetic = leapfrog(x1, v1, f_int, f_ext, inv_mass, free, dt, alpha)
-    assert np.allclose(x1, x_ref, rtol=REL, atol=REL * np.abs(x).max())
-    assert np.allclose(v1, v_ref, rtol=REL, atol=REL * np.abs(v).max())
-    assert kinetic == pytest.approx(k_ref, rel=REL)
-    assert power == pytest.approx(p_ref, rel=REL, abs=0 if alpha else 1e-300)
-    held = free == 0.0
-    assert np.all(v1[held] == 0.0) and np.all(x1[held] == x[held])
-
-
-def test_sum_buffers_sums_chunks_and_clears_them():
-    rng = np.random.default_rng(9)
-    f_buf = rng.normal(size=(3, 500, 3))
-    expected = f_buf.sum(axis=0)
-    f = np.empty((500, 3))
-    x, v, _, f_ext, inv_mass, free = random_nodes(rng, 500)
-    sum_and_leapfrog(x, v, f_buf, f, f_ext, inv_mass, free, 1e-3, 0.0)
-    assert np.allclose(f, expected, rtol=REL, atol=REL * np.abs(expected).max())
-    assert np.all(f_buf == 0.0)
+    x_ref, v_ref, p_ref, k_ref = leapfrog_ref(x, v, f_int, f_ext, inv_mass, free, dt, alpha)
+    for n_chunks in (1, 3):
+        x1, v1 = x.copy(), v.copy()
+        power, kinetic = leapfrog(x1, v1, f_int, f_ext, inv_mass, free, dt, alpha, n_chunks)
+        assert np.allclose(x1, x_ref, rtol=REL, atol=REL * np.abs(x).max())
+        assert np.allclose(v1, v_ref, rtol=REL, atol=REL * np.abs(v).max())
+        assert kinetic == pytest.approx(k_ref, rel=REL)
+        assert power == pytest.approx(p_ref, rel=REL, abs=0 if alpha else 1e-300)
+        held = free == 0.0
+        assert np.all(v1[held] == 0.0) and np.all(x1[held] == x[held])
 
 
 def test_kinetic_energy():
@@ -132,20 +121,3 @@ def test_mass_proportional_damping_decays_as_exp_minus_alpha_t_over_2():
     slope = np.polyfit(t_pk, log_pk, 1)[0]
     assert len(i) >= 10
     assert -2 * slope == pytest.approx(alpha, rel=0.01)
-
-
-def test_fused_sum_and_leapfrog_matches_sum_then_leapfrog():
-    rng = np.random.default_rng(7)
-    n, chunks = 57, 3
-    x, v = rng.normal(size=(n, 3)), rng.normal(size=(n, 3))
-    f_buf, f_ext = rng.normal(size=(chunks, n, 3)), rng.normal(size=(n, 3))
-    inv_m = rng.uniform(0.5, 2.0, n)
-    free = (rng.uniform(size=(n, 3)) > 0.2).astype(float)
-    f_sum = f_buf.sum(axis=0)
-    x_ref, v_ref, f_ref, p_ref, k_ref = sum_and_leapfrog_ref(x, v, f_buf, f_ext, inv_m, free, 1e-3, 3.0)
-    assert np.array_equal(f_ref, f_sum)
-    f_int = np.zeros((n, 3))
-    p, k = sum_and_leapfrog(x, v, f_buf, f_int, f_ext, inv_m, free, 1e-3, 3.0)
-    assert np.allclose(f_int, f_sum, rtol=1e-14, atol=1e-14) and not f_buf.any()
-    assert np.allclose(x, x_ref, rtol=1e-13) and np.allclose(v, v_ref, rtol=1e-13)
-    assert p == pytest.approx(p_ref, rel=1e-12) and k == pytest.approx(k_ref, rel=1e-12)

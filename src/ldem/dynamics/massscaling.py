@@ -38,8 +38,7 @@ def part_masses(model) -> dict[str, np.ndarray]:
     return parts
 
 
-def _row_sums(model) -> np.ndarray:
-    K = stiffness_matrix(model)
+def _row_sums(model, K) -> np.ndarray:
     rows = np.asarray(abs(K).sum(axis=1)).ravel().reshape(-1, 3)
     rows = np.where(free_dofs(model).reshape(-1, 3), rows, 0.0)
     return rows.max(axis=1)
@@ -49,28 +48,36 @@ def mass_scale(model, dt_required: float, iterations: int = 5):
     """A model whose critical step is at least ``dt_required`` [s], and a report of the added mass.
 
     Returns (model, report); report holds the target, the mass added per part and overall
-    in kg and per cent, and the critical step reached.
+    in kg and per cent, and the critical step reached. The stiffness is assembled once; each
+    trial of the bisection starts its Lanczos iteration from the mode of the trial before (the
+    trials differ by a scaling of some masses: their highest modes are close), which takes a
+    few tens of iterations instead of hundreds; the accepted trial's eigenvalue is the one
+    reported.
     """
     lam_req = (2.0 / dt_required) ** 2
-    lam0 = largest_eigenvalue(model)
+    K = stiffness_matrix(model)
+    lam0, mode = largest_eigenvalue(model, vector=True, matrix=K)
     if lam0 <= lam_req:
         return model, dict(target_critical_dt_s=dt_required, added_mass_kg=0.0, added_mass_percent=0.0,
                            per_part={}, critical_dt_s=2.0 / np.sqrt(lam0))
-    rows = _row_sums(model)
+    rows = _row_sums(model, K)
 
     def scaled(c):
         return np.maximum(model.mass, c * rows / lam_req)
 
     lo, hi = 0.0, 1.0          # c = 1 is safe by Gershgorin's theorem
-    m_hi = scaled(hi)
+    m_hi, lam_hi = scaled(hi), None
     for _ in range(iterations):
         mid = 0.5 * (lo + hi)
         m_mid = scaled(mid)
-        if largest_eigenvalue(model, m_mid) <= lam_req * 1.0005:
-            hi, m_hi = mid, m_mid
+        lam, mode = largest_eigenvalue(model, m_mid, vector=True, matrix=K, start=mode)
+        if lam <= lam_req * 1.0005:
+            hi, m_hi, lam_hi = mid, m_mid, lam
         else:
             lo = mid
     new = replace(model, mass=m_hi)
+    if lam_hi is None:
+        lam_hi = largest_eigenvalue(new, matrix=K, start=mode)
     added = m_hi - model.mass
     per_part = {}
     for name, m in part_masses(model).items():
@@ -80,6 +87,6 @@ def mass_scale(model, dt_required: float, iterations: int = 5):
     total = float(model.mass.sum())
     report = dict(target_critical_dt_s=dt_required, added_mass_kg=float(added.sum()),
                   added_mass_percent=100 * float(added.sum()) / total, per_part=per_part,
-                  critical_dt_s=2.0 / np.sqrt(largest_eigenvalue(new)), gershgorin_factor=hi)
+                  critical_dt_s=2.0 / np.sqrt(lam_hi), gershgorin_factor=hi)
     log.info("mass scaling to a critical step of %.3g s: +%.1f %% mass", dt_required, report["added_mass_percent"])
     return new, report

@@ -22,7 +22,7 @@ import numpy as np
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
 from ldem.dynamics.state import State, elastic_energies, kinetic_energy
-from ldem.dynamics.step import Workspace, step
+from ldem.dynamics.step import Workspace, advance, step
 from ldem.dynamics.timestep import TimeStepReport, resolve_time_step
 from ldem.errors import InstabilityError
 
@@ -101,7 +101,14 @@ def run(model, settings: SolverSettings, writer=None, observers=(), dt_report=No
     objects with ``on_output(model, state, row)`` called at every history row (e.g. VTK output);
     dt_report : (dt, TimeStepReport), computed here if None; state, watch : where to continue
     from (a resume), at the top of step ``state.step``; checkpointer : optional object with
-    ``due(state) -> bool`` and ``save(state, watch)``, asked at the top of every step.
+    ``due(state) -> bool`` and ``save(state, watch)``, asked at the top of every output step, of
+    the step after it, and every ~0.25 s of stepping; its optional ``next_due_step() -> int | None``
+    (the next step at which ``due`` becomes true by the step count) makes the steps between
+    outputs stop there too.
+
+    The steps between outputs run in one compiled call each (ldem.dynamics.step.advance); the
+    output steps through ldem.dynamics.step.step, which takes the history row before its update.
+    Both compute the same numbers, bit for bit.
     """
     wall0 = time.perf_counter()
     dt, report = dt_report if dt_report is not None else resolve_time_step(model, settings.dt, settings.dt_safety)
@@ -123,11 +130,27 @@ def run(model, settings: SolverSettings, writer=None, observers=(), dt_report=No
     def take_row(st):
         rows["now"] = _state_row(model, st, dt)
 
+    outputs = _Outputs(settings.output_interval, n_steps)
+    cap = _IntervalCap()
+    next_due = getattr(checkpointer, "next_due_step", None)
     try:
         while state.step <= n_steps:
             if checkpointer is not None and state.step > first and checkpointer.due(state):
                 checkpointer.save(state, watch)
-            output = state.step % settings.output_interval == 0 or state.step == n_steps
+            # the steps before the next output, in one compiled call; it must also end where a
+            # checkpoint falls due (at the top of a step) and often enough to act on a signal
+            end = min(outputs.next(state.step), state.step + cap.steps)
+            due = next_due() if next_due is not None else None
+            if due is not None and state.step < due < end:
+                end = due
+            if end > state.step:
+                t0 = time.perf_counter()
+                n = end - state.step
+                watch.peak_load, watch.peak_time = advance(model, state, dt, n, work, alpha=settings.damping_alpha,
+                                                           peak=(watch.peak_load, watch.peak_time))
+                cap.measured(n, time.perf_counter() - t0)
+                continue
+            output = state.step == outputs.next(state.step)
             energy = step(model, state, dt, alpha=settings.damping_alpha, work=work,
                           on_forces=take_row if output else None)
             load = load_of(model, work, state.t - dt)
@@ -154,6 +177,29 @@ def run(model, settings: SolverSettings, writer=None, observers=(), dt_report=No
             progress.close()
     return RunResult(state=state, watch=watch, time_step=report, dt=dt, history=history, completed=True,
                      stop_reason=stop_reason, wall_time_s=time.perf_counter() - wall0)
+
+
+class _Outputs:
+    """The output steps: every ``interval`` steps and the last step."""
+
+    def __init__(self, interval: int, last: int):
+        self.interval, self.last = interval, last
+
+    def next(self, step: int) -> int:
+        """The first output step >= step."""
+        return min(-(-step // self.interval) * self.interval, self.last)
+
+
+class _IntervalCap:
+    """The most steps of one compiled call: about ``seconds`` of wall time, measured from the
+    calls before (a stop signal is acted on at the next call's end)."""
+
+    def __init__(self, seconds: float = 0.25, first: int = 16, most: int = 20_000):
+        self.seconds, self.steps, self.most = seconds, first, most
+
+    def measured(self, n: int, wall: float) -> None:
+        per_step = wall / max(n, 1)
+        self.steps = int(min(self.most, max(1, min(4 * self.steps, self.seconds / max(per_step, 1e-9)))))
 
 
 def _load_fell(settings, row, load, watch) -> bool:

@@ -63,9 +63,12 @@ def elastic_energies(model, state: State) -> dict:
     e_bar, d_frac = (bar_energies(state.x, b.nodes, b.L0, b.EA, b.eps_p, b.eps_u, state.eps_hist, int(b.law))
                      if b.n_bars else (0.0, 0.0))
     e_hex = e_hg = 0.0
-    m, p = h.matrix_group, h.point_group
+    m, p, q = h.matrix_group, h.point_group, h.modes_group
     if m.n_hex:
         e_hex, e_hg = hex_energies(state.x, model.X, m.nodes, m.type_id, h.K, h.K1)
+    if q.n_hex:   # incompatible-mode elements of the vector kernel: 0.5 u.K u and 0.5 q.Kq q = 0.5 u.(K - K1) u
+        e_q, hg_q = point_energies(state.x, q.nodes, q.type_id, *h.point.energy_args())
+        e_hex, e_hg = e_hex + e_q, e_hg + hg_q
     out = dict(elastic_bars_J=e_bar, elastic_hex_J=e_hex, hourglass_J=e_hg, fracture_J=d_frac)
     if p.n_hex:
         e_point, hg_point = point_energies(state.x, p.nodes, p.type_id, *h.point.energy_args())

@@ -12,6 +12,10 @@ From t_n to t_n+1 = t_n + dt, with C = alpha M::
 Energy increments of the step refer to t_n, with the mean velocity (v(n-1/2) + v(n+1/2)) / 2:
 the kinetic energy at t_n, and the works of the step, which reach t_n + dt/2 (the work of the
 viscous hourglass forces, dissipated, among them).
+
+:func:`step` is the readable form: one kernel call per part. The solver runs the steps between
+two outputs in one compiled call (ldem.kernels.driver, through :func:`advance`), which calls
+the same per-chunk kernels in the same order: the two agree bit for bit.
 """
 
 from __future__ import annotations
@@ -21,57 +25,182 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from ldem.dynamics.partition import Partition
 from ldem.dynamics.state import State
+from ldem.kernels.owned import extended
 from ldem.kernels.bars import bar_forces
-from ldem.kernels.constraints import apply_constraints
-from ldem.kernels.hex8 import hex_forces_chunked
-from ldem.kernels.integrate import sum_and_leapfrog
-from ldem.kernels.onepoint import buffer_power, point_forces_chunked
+from ldem.kernels.driver import advance_steps, step_energies
+from ldem.kernels.hex8 import hex_forces
+from ldem.kernels.integrate import load_work_sum, update
+from ldem.kernels.onepoint import point_forces
 
 
-@dataclass
+@dataclass(frozen=True, eq=False)
 class Workspace:
-    """What a step needs besides the state, made once per model: per-thread force buffers
-    f_buf (n_chunks, n_nodes, 3) [N], internal and external forces f_int, f_ext (n_nodes, 3)
-    [N], the reaction of each constraint (n_constraints,) [N], inverse masses (n_nodes,)
-    [1/kg], the free-DOF mask (n_nodes, 3), the flat list of constrained DOFs (node,
-    component, constraint index; node-set order within each constraint) and the per-thread
-    buffers of the viscous hourglass forces hg_buf (n_chunks, n_nodes, 3) [N] ((n_chunks, 0, 3)
-    without viscous hourglass control)."""
+    """What a step needs besides the state, made once per model and number of chunks (threads).
 
-    f_buf: np.ndarray
-    f_int: np.ndarray
+    part : the Partition (node owners, ghost rows, the chunks' bars and elements); the lean bar
+    data of the kernels (ldem.kernels.bars, one row per bar and chunk that runs it): ab (r, 3)
+    uint32 extended node ids and row of bar_table (n_kinds, 3) [L0, 1 / L0, EA], rec (r, 2)
+    [eps_u, softening slope], hist (r,) history strain, brk (r,)
+    int32 break step, bar_home (n_bars,) the row that holds each bar's history for the state;
+    the extended node arrays (n_rows, 3) of ldem.kernels.owned: X_ext, the two buffers of
+    positions xa, xb and of velocities va, vb, the forces f and the viscous hourglass forces
+    f_hg [N] ((0, 3) without viscous elements); f_ext (n_nodes, 3) [N] (the readable step);
+    inv_mass, mass (n_nodes,) [1/kg, kg], fixed (n_nodes,) uint8 (bit d: DOF d constrained);
+    the constrained DOFs c_node, c_comp, c_group (n_c,) (node-set order within each
+    constraint) with their chunk lists c_ids, c_lo and per-DOF terms c_f (n_c,), c_out
+    (n_c, 4); the reaction of each constraint (n_constraints,) [N]; the force DOFs fd_node,
+    fd_comp, fd_force (n_fd,), fd_ids, fd_lo, fd_last (the last entry of each DOF), fd_w;
+    force_dofs ((ids, component) per force); parts (n_chunks, 2).
+    """
+
+    part: Partition
+    ab: np.ndarray
+    bar_table: np.ndarray
+    rec: np.ndarray
+    hist: np.ndarray
+    brk: np.ndarray
+    bar_home: np.ndarray
+    X_ext: np.ndarray
+    xa: np.ndarray
+    xb: np.ndarray
+    va: np.ndarray
+    vb: np.ndarray
+    f: np.ndarray
+    f_hg: np.ndarray
     f_ext: np.ndarray
-    reaction: np.ndarray
     inv_mass: np.ndarray
-    free: np.ndarray
+    mass: np.ndarray
+    fixed: np.ndarray
     c_node: np.ndarray
     c_comp: np.ndarray
     c_group: np.ndarray
+    c_ids: np.ndarray
+    c_lo: np.ndarray
+    c_f: np.ndarray
+    c_out: np.ndarray
+    reaction: np.ndarray
+    fd_node: np.ndarray
+    fd_comp: np.ndarray
+    fd_force: np.ndarray
+    fd_ids: np.ndarray
+    fd_lo: np.ndarray
+    fd_last: np.ndarray
+    fd_w: np.ndarray
     force_dofs: tuple
-    hg_buf: np.ndarray
+    parts: np.ndarray
+
+    @property
+    def n_chunks(self) -> int:
+        return self.part.n_chunks
 
     @staticmethod
     def of(model, n_chunks: int | None = None) -> "Workspace":
         n = model.n_nodes
         n_chunks = max(1, numba.get_num_threads()) if n_chunks is None else n_chunks
+        part = Partition.of(model, n_chunks)
         nodes, comps, groups = [], [], []
-        free = np.ones((n, 3))
+        fixed = np.zeros(n, np.uint8)
         for g, c in enumerate(model.constraints):
             ids = model.node_sets[c.node_set]
             for comp in c.components:
                 nodes.append(ids)
                 comps.append(np.full(len(ids), comp))
                 groups.append(np.full(len(ids), g))
-                free[ids, comp] = 0.0
-        cat = (lambda a: np.concatenate(a).astype(np.int64)) if nodes else (lambda a: np.zeros(0, np.int64))
-        inv_mass = np.where(model.mass > 0, 1.0 / np.where(model.mass > 0, model.mass, 1.0), 0.0)
-        force_dofs = tuple((model.node_sets[f.node_set], f.component) for f in model.forces)
-        hg_buf = np.zeros((n_chunks, n if model.hexes.has_viscous else 0, 3))
-        return Workspace(f_buf=np.zeros((n_chunks, n, 3)), f_int=np.zeros((n, 3)), f_ext=np.zeros((n, 3)),
-                         reaction=np.zeros(max(1, len(model.constraints))), inv_mass=inv_mass, free=free,
-                         c_node=cat(nodes), c_comp=cat(comps), c_group=cat(groups), force_dofs=force_dofs,
-                         hg_buf=hg_buf)
+                fixed[ids] |= np.uint8(1 << comp)
+        c_node, c_comp, c_group = (_cat(a) for a in (nodes, comps, groups))
+        fd = [(ids, np.full(len(ids), f.component), np.full(len(ids), k))
+              for k, f in enumerate(model.forces) for ids in [model.node_sets[f.node_set]]]
+        fd_node, fd_comp, fd_force = (_cat([d[i] for d in fd]) for i in range(3))
+        dof = 3 * fd_node + fd_comp
+        fd_last = np.zeros(len(dof), np.int8)      # the last entry of each DOF (the force it keeps)
+        fd_last[len(dof) - 1 - np.unique(dof[::-1], return_index=True)[1]] = 1
+        mass = np.asarray(model.mass, np.float64)
+        inv_mass = np.where(mass > 0, 1.0 / np.where(mass > 0, mass, 1.0), 0.0)
+        bars = part.bars
+        # each bar's history is read back from its row in the chunk of its first node
+        home = np.flatnonzero(part.owner[model.bars.nodes[bars.ids, 0]] == np.repeat(
+            np.arange(n_chunks), np.diff(bars.lo)))
+        bar_home = np.empty(model.bars.n_bars, np.int64)
+        bar_home[bars.ids[home]] = home
+        c_ids, c_lo = part.dofs(c_node)
+        fd_ids, fd_lo = part.dofs(fd_node)
+        table, kind, rec = model.bars.kernel_data()
+        rows = part.n_rows
+        viscous = model.hexes.has_viscous
+        return Workspace(
+            part=part, ab=np.ascontiguousarray(np.column_stack([bars.nodes, kind[bars.ids]]).astype(np.uint32)),
+            bar_table=table, rec=rec[bars.ids], hist=np.zeros(len(bars.ids)),
+            brk=np.full(len(bars.ids), -1, np.int32), bar_home=bar_home, X_ext=extended(model.X, part.ghost_node),
+            xa=np.zeros((rows, 3)), xb=np.zeros((rows, 3)), va=np.zeros((rows, 3)), vb=np.zeros((rows, 3)),
+            f=np.zeros((rows, 3)), f_hg=np.zeros((rows if viscous else 0, 3)), f_ext=np.zeros((n, 3)),
+            inv_mass=inv_mass, mass=mass, fixed=fixed,
+            c_node=c_node, c_comp=c_comp, c_group=c_group, c_ids=c_ids, c_lo=c_lo, c_f=np.zeros(len(c_node)),
+            c_out=np.zeros((len(c_node), 4)), reaction=np.zeros(max(1, len(model.constraints))),
+            fd_node=fd_node, fd_comp=fd_comp, fd_force=fd_force, fd_ids=fd_ids, fd_lo=fd_lo, fd_last=fd_last,
+            fd_w=np.zeros(len(fd_node)), force_dofs=tuple((model.node_sets[f.node_set], f.component)
+                                                          for f in model.forces),
+            parts=np.zeros((n_chunks, 2)))
+
+    # --- the kernels' argument groups ----------------------------------------------------
+
+    @property
+    def bufs(self) -> tuple:
+        return self.f, self.f_hg
+
+    @property
+    def nodes(self) -> tuple:
+        return self.part.node_ids, self.part.node_lo, self.inv_mass, self.mass, self.fixed
+
+    @property
+    def ghosts(self) -> tuple:
+        return self.part.ghost_node, self.part.ghost_lo, len(self.mass)
+
+    def cons(self, state) -> tuple:
+        return (self.X_ext, self.c_node, self.c_comp, self.c_group, self.c_ids, self.c_lo, state.c_vel, self.c_f,
+                self.c_out)
+
+    @property
+    def loads(self) -> tuple:
+        return self.fd_node, self.fd_comp, self.fd_force, self.fd_ids, self.fd_lo, self.fd_last, self.fd_w
+
+    def bars(self, model) -> tuple:
+        return self.ab, self.bar_table, self.rec, self.hist, self.brk, self.part.bars.lo, int(model.bars.law)
+
+    def matrix_hexes(self, model) -> tuple:
+        h, m = model.hexes, self.part.matrix
+        return self.X_ext, m.nodes, m.lo, h.matrix_group.type_id[m.ids], h.K, h.dNdX
+
+    def vector_hexes(self, model) -> tuple:
+        h, p = model.hexes, self.part.vector
+        return (p.nodes, p.lo, h.vector_group.type_id[p.ids]) + h.point.kernel_args()
+
+    # --- the state's arrays <-> the kernels' rows ----------------------------------------
+
+    def load(self, state: State) -> None:
+        """Copy positions, velocities, bar history and break steps of the state into the
+        kernels' arrays (xa, va; the lean bar rows, every copy)."""
+        n = len(self.mass)
+        self.xa[:n] = state.x
+        self.va[:n] = state.v
+        self.hist[:] = state.eps_hist[self.part.bars.ids]
+        self.brk[:] = state.break_step[self.part.bars.ids]
+
+    def save_history(self, state: State) -> None:
+        """Copy the lean rows' bar history and break steps back into the state."""
+        state.eps_hist[:] = self.hist[self.bar_home]
+        state.break_step[:] = self.brk[self.bar_home]
+
+    def save_motion(self, state: State, in_b: bool) -> None:
+        """Copy positions and velocities back into the state, from (xb, vb) or (xa, va)."""
+        n = len(self.mass)
+        state.x[:] = (self.xb if in_b else self.xa)[:n]
+        state.v[:] = (self.vb if in_b else self.va)[:n]
+
+
+def _cat(arrays) -> np.ndarray:
+    return np.concatenate(arrays).astype(np.int64) if arrays else np.zeros(0, np.int64)
 
 
 @dataclass(frozen=True)
@@ -86,23 +215,21 @@ class StepEnergy:
     work_hourglass_damping: float = 0.0
 
 
-def internal_forces(model, state: State, f_buf, hg_buf=None) -> None:
+def internal_forces(model, state: State, work: Workspace) -> None:
     """Internal forces of bars and hexahedra at state.x (the viscous hourglass forces with
-    state.v), added into the per-thread buffers f_buf (n_chunks, n_nodes, 3) [N], the viscous
-    hourglass forces also into hg_buf (same shape; needed when the model has them); advances
-    the bar history and records breaks at state.step."""
-    b = model.bars
-    if b.n_bars:
-        bar_forces(state.x, b.nodes, b.L0, b.EA, b.eps_p, b.eps_u, state.eps_hist, state.break_step,
-                   state.step, int(b.law), f_buf)
-    h = model.hexes
-    m, p = h.matrix_group, h.point_group
-    if m.n_hex:
-        hex_forces_chunked(state.x, model.X, m.nodes, m.type_id, h.K, h.dNdX, f_buf)
-    if p.n_hex:
-        if hg_buf is None:
-            hg_buf = np.zeros((f_buf.shape[0], f_buf.shape[1] if h.has_viscous else 0, 3))
-        point_forces_chunked(state.x, state.v, p.nodes, p.type_id, *h.point.kernel_args(), f_buf, hg_buf)
+    state.v), added into work.f (and work.f_hg) at the nodes' rows [N] (the update clears
+    them); advances the bar history (state.eps_hist) and records breaks at state.step."""
+    w = work
+    w.load(state)
+    gn = w.part.ghost_node
+    n = len(w.mass)
+    w.xa[n:] = w.xa[gn]                    # the ghost rows (ldem.kernels.owned)
+    w.va[n:] = w.va[gn]
+    ab, table, rec, hist, brk, lo, law = w.bars(model)
+    bar_forces(w.xa, ab, table, rec, hist, brk, lo, state.step, law, w.f)
+    hex_forces(w.xa, *w.matrix_hexes(model), w.f)
+    point_forces(w.xa, w.va, *w.vector_hexes(model), w.f, w.f_hg)
+    w.save_history(state)
 
 
 def external_forces(model, t: float, f_ext, work: Workspace) -> None:
@@ -124,32 +251,74 @@ def step(model, state: State, dt: float, *, alpha: float = 0.0, forces=(), work:
     """
     w = work if work is not None else Workspace.of(model)
     n = state.step
-    internal_forces(model, state, w.f_buf, w.hg_buf)
+    internal_forces(model, state, w)
     loaded = bool(model.forces) or bool(forces)
-    viscous = w.hg_buf.shape[1] > 0
+    values = np.array([f.value(n * dt) / len(ids) for f, (ids, _) in zip(model.forces, w.force_dofs)], np.float64)
     if loaded:
         w.f_ext[:] = 0.0
         external_forces(model, n * dt, w.f_ext, w)
         for term in forces:
             term.add(model, state, w.f_ext)
-    if loaded or viscous:
-        v_old = state.v.copy()
+        w.f[:len(w.mass)] -= w.f_ext       # the update takes f_int - f_ext
     if on_forces is not None:
         on_forces(state)
-    power, kinetic = sum_and_leapfrog(state.x, state.v, w.f_buf, w.f_int, w.f_ext, w.inv_mass, w.free, dt, alpha)
-    group_u = np.array([c.value((n + 1) * dt) for c in model.constraints])
-    c_work, dke, dpow = apply_constraints(state.x, state.v, model.X, w.f_int, w.f_ext, w.inv_mass, w.c_node,
-                                          w.c_comp, w.c_group, state.c_vel, group_u, dt, alpha, w.reaction)
-    if loaded:   # work of the loads over the step, with the mean velocity at t_n
-        c_work += dt * float(np.sum(w.f_ext * 0.5 * (v_old + state.v)))
-    damping = (power + dpow) * dt
+    group_u = np.array([c.value((n + 1) * dt) for c in model.constraints], dtype=np.float64)
+    update(w.xa, w.xb, w.va, w.vb, w.bufs, w.nodes, w.ghosts, w.cons(state), w.loads, values, group_u, dt, alpha,
+           True, w.parts)
+    if forces:   # extra terms load any DOF: the work of all of f_ext, with the mean velocity
+        load_work = float(np.sum(w.f_ext * 0.5 * (state.v + w.vb[:len(w.mass)])))
+    else:
+        load_work = load_work_sum(w.fd_last, w.fd_w)
+    kinetic, c_work, damping, hourglass = step_energies(w.parts, w.c_group, w.c_out, w.reaction, load_work, dt,
+                                                        alpha, loaded, w.f_hg.shape[0] > 0)
+    w.save_motion(state, in_b=True)
     state.work_external += c_work
     state.work_damping += damping
-    hourglass = 0.0
-    if viscous:   # dissipated by the viscous hourglass forces, with the mean velocity at t_n
-        hourglass = dt * buffer_power(w.hg_buf, v_old, state.v)
-        state.work_hourglass_damping += hourglass
+    state.work_hourglass_damping += hourglass
     state.step = n + 1
     state.t = state.step * dt
-    return StepEnergy(kinetic=kinetic + dke, work_external=c_work, work_damping=damping,
-                      work_hourglass_damping=hourglass)
+    return StepEnergy(kinetic=kinetic, work_external=c_work, work_damping=damping, work_hourglass_damping=hourglass)
+
+
+def load_measure(model, work: Workspace, first: int, n: int, dt: float) -> tuple:
+    """(group, factor, values (n,)) of the load over steps first..first+n-1 as the driver takes
+    it (ldem.kernels.driver.advance_steps): factor x the reaction of constraint ``group``, or
+    (group -1) factor x values, the applied total of the load's force at t_n; (-1, 0, zeros)
+    without a load. The same numbers as ldem.dynamics.solver.load_of."""
+    m = model.load
+    if m is None:
+        return -1, 0.0, np.zeros(n)
+    for g, c in enumerate(model.constraints):
+        if c.name == m.name:
+            return g, m.sign * m.scale, np.zeros(n)
+    steps = np.arange(first, first + n)
+    return -1, m.sign * m.scale, model.force(m.name).values((steps + 1) * dt - dt)
+
+
+def advance(model, state: State, dt: float, n: int, work: Workspace, *, alpha: float = 0.0,
+            peak: tuple = (0.0, 0.0)) -> tuple:
+    """Take ``n`` steps, what n calls of :func:`step` do, in one compiled call
+    (ldem.kernels.driver.advance_steps); returns (peak load [N], its time [s]): ``peak``
+    updated by the load after each step. The prescribed displacements and force loads of the
+    n steps are evaluated here, as arrays (Constraint.values, Force.values)."""
+    w = work
+    if n <= 0:
+        return peak
+    steps = np.arange(state.step, state.step + n)
+    group_u = np.empty((n, len(model.constraints)))
+    for g, c in enumerate(model.constraints):
+        group_u[:, g] = c.values((steps + 1) * dt)
+    f_vals = np.empty((n, len(model.forces)))
+    for k, (f, (ids, _)) in enumerate(zip(model.forces, w.force_dofs)):
+        f_vals[:, k] = f.values(steps * dt) / len(ids)
+    acc = np.array([state.work_external, state.work_damping, state.work_hourglass_damping, peak[0], peak[1]])
+    w.load(state)
+    in_b = advance_steps(state.step, n, dt, alpha, w.xa, w.xb, w.va, w.vb, w.bufs, w.nodes, w.ghosts, w.bars(model),
+                         w.matrix_hexes(model), w.vector_hexes(model), w.cons(state), w.loads, w.reaction, group_u,
+                         f_vals, bool(model.forces), load_measure(model, w, state.step, n, dt), acc)
+    w.save_history(state)
+    w.save_motion(state, in_b=bool(in_b))
+    state.work_external, state.work_damping, state.work_hourglass_damping = (float(a) for a in acc[:3])
+    state.step += n
+    state.t = state.step * dt
+    return float(acc[3]), float(acc[4])

@@ -48,10 +48,12 @@ class TimeStepReport:
         return asdict(self)
 
 
-def largest_eigenvalue(model, mass=None, vector=False, matrix=None):
+def largest_eigenvalue(model, mass=None, vector=False, matrix=None, start=None):
     """omega_max^2 [1/s^2]: largest eigenvalue of M^-1 K on the free DOFs (of M^-1 ``matrix``
-    when given, e.g. the damping matrix [1/s]); with ``vector`` also its mode as (n_nodes, 3)
-    displacements (mass-orthonormal)."""
+    when given, e.g. the damping matrix [1/s], or K already assembled); with ``vector`` also its
+    mode as (n_nodes, 3) displacements (mass-orthonormal). ``start`` (n_nodes, 3): a
+    displacement field to start the Lanczos iteration from (the mode of a nearby problem: a
+    few iterations instead of hundreds), else a fixed smooth start."""
     mass = model.mass if mass is None else mass
     K = stiffness_matrix(model) if matrix is None else matrix
     free = free_dofs(model) & (np.repeat(mass, 3) > 0)
@@ -63,9 +65,11 @@ def largest_eigenvalue(model, mass=None, vector=False, matrix=None):
         w, V = np.linalg.eigh(A.toarray())
         val, vec = float(w[-1]), V[:, -1]
     else:
+        v0 = np.ones(A.shape[0]) + np.linspace(0, 1, A.shape[0])
+        if start is not None and np.any(np.ravel(start)[free]):
+            v0 = np.ravel(start)[free] / s                       # the mass-weighted start
         try:
-            w, V = eigsh(A, k=1, which="LA", tol=1e-6, maxiter=20 * A.shape[0] + 1000,
-                         v0=np.ones(A.shape[0]) + np.linspace(0, 1, A.shape[0]))
+            w, V = eigsh(A, k=1, which="LA", tol=1e-6, maxiter=20 * A.shape[0] + 1000, v0=v0)
             val, vec = float(w[0]), V[:, 0]
         except ArpackNoConvergence:  # pragma: no cover - rare
             log.warning("Lanczos did not converge; using the Gershgorin bound for the time step")

@@ -13,6 +13,13 @@ Per bar, with the engineering strain eps = (l - L0) / L0 from the current node p
 
 The history strain ``eps_hist`` holds eps_r (law 0) or kappa (law 1). The laws are written
 branch-free: a data-dependent if/else was measured 2.3 times slower.
+
+The force kernel reads per bar 12 bytes of ids (its nodes, and its row of a small table of the
+distinct L0, 1 / L0, EA) and 16 bytes of its own (eps_u and the softening slope
+eps_p / (eps_u - eps_p): :func:`bar_data`) besides its history, and takes one square root and
+one division per bar (eps = (l - L0) / L0 as (l - L0) x 1 / L0, exactly 0 at the rest
+length; F / l = EA s x 1 / l); NumPy's error model (no zero-division test) keeps the loop
+free of branches on the arithmetic. It runs on the chunks of ldem.kernels.owned.
 """
 
 from __future__ import annotations
@@ -22,6 +29,7 @@ import numpy as np
 
 RESIDUAL, DAMAGE = 0, 1
 _TINY = 1e-300
+_FM = set()   # no fast-math: the same numbers whatever a kernel is inlined into (the step, the driver)
 
 
 @nb.njit(cache=True, inline="always")
@@ -32,33 +40,54 @@ def _envelope(eps, eps_p, eps_u):
 
 
 @nb.njit(cache=True, inline="always")
-def _bar_law(eps, h, eps_p, eps_u, law):
+def _lean_envelope(eps, eps_u, slope):
+    """The envelope with the softening slope eps_p / (eps_u - eps_p) precomputed (no division)."""
+    return min(eps, max(slope * (eps_u - eps), 0.0))
+
+
+@nb.njit(cache=True, inline="always")
+def _bar_law(eps, h, eps_u, slope, law):
     """(s, new history strain) of one bar; s is force / EA."""
     if law == RESIDUAL:
-        s = min(eps - h, _envelope(eps, eps_p, eps_u))
+        s = min(eps - h, _lean_envelope(eps, eps_u, slope))
         # max(): eps - (eps - eps_r) can round one ulp below eps_r; the history never decreases.
         return s, max(h, min(eps - s, eps_u))
     kappa = max(h, eps)
-    ratio = _envelope(kappa, eps_p, eps_u) / max(kappa, _TINY)
+    ratio = _lean_envelope(kappa, eps_u, slope) / max(kappa, _TINY)
     ratio = min(ratio, 1.0)
     s = eps * (ratio if eps > 0.0 else 1.0)
     return s, kappa
 
 
-@nb.njit(cache=True)
-def _bar_range(x, bars, L0, EA, eps_p, eps_u, eps_hist, break_step, step, law, lo, hi, f):
-    for i in range(lo, hi):
-        a, b = bars[i, 0], bars[i, 1]
+def bar_data(L0, EA, eps_p, eps_u) -> tuple:
+    """What the force kernel reads, from the bars' L0 [m], EA [N], eps_p, eps_u [-] (n_bars,):
+    (table (n_kinds, 3) [L0, 1 / L0, EA] of the distinct (L0, EA) pairs, kind (n_bars,) uint32
+    each bar's row of the table, rec (n_bars, 2) [eps_u, softening slope eps_p / (eps_u -
+    eps_p)]). A lattice has few distinct pairs (tens), so a bar streams 16 bytes of its own."""
+    L0, EA, eps_p, eps_u = (np.asarray(a, np.float64) for a in (L0, EA, eps_p, eps_u))
+    key = np.ascontiguousarray(np.column_stack([L0, EA]).reshape(-1, 2)).view(np.complex128).ravel()
+    pairs, kind = np.unique(key, return_inverse=True)          # (L0, EA) as one complex number: fast
+    table = np.ascontiguousarray(np.column_stack([pairs.real, 1.0 / pairs.real, pairs.imag]))
+    rec = np.ascontiguousarray(np.column_stack([eps_u, eps_p / (eps_u - eps_p + _TINY)]).reshape(-1, 2))
+    return table, kind.reshape(-1).astype(np.uint32), rec
+
+
+@nb.njit(cache=True, fastmath=_FM, error_model="numpy")
+def _bar_range(x, ab, table, rec, hist, brk, step, law, lo, hi, f):
+    """Bars lo:hi of the lean arrays: ab (n, 3) [node a, node b, row of ``table``]."""
+    for j in range(lo, hi):
+        a, b, k = ab[j, 0], ab[j, 1], ab[j, 2]
         dx = x[b, 0] - x[a, 0]
         dy = x[b, 1] - x[a, 1]
         dz = x[b, 2] - x[a, 2]
         length = np.sqrt(dx * dx + dy * dy + dz * dz)
-        eps = (length - L0[i]) / L0[i]
-        s, h = _bar_law(eps, eps_hist[i], eps_p[i], eps_u[i], law)
-        eps_hist[i] = h
-        if h >= eps_u[i] and break_step[i] < 0:
-            break_step[i] = step
-        g = EA[i] * s / length
+        inv = 1.0 / length                          # one square root and one division per bar
+        eps_u = rec[j, 0]
+        s, h = _bar_law((length - table[k, 0]) * table[k, 1], hist[j], eps_u, rec[j, 1], law)
+        hist[j] = h
+        if h >= eps_u and brk[j] < 0:
+            brk[j] = step
+        g = table[k, 2] * s * inv
         f[a, 0] -= g * dx
         f[a, 1] -= g * dy
         f[a, 2] -= g * dz
@@ -67,23 +96,25 @@ def _bar_range(x, bars, L0, EA, eps_p, eps_u, eps_hist, break_step, step, law, l
         f[b, 2] += g * dz
 
 
+@nb.njit(cache=True)
+def bar_chunk(x, ab, table, rec, hist, brk, lo, step, law, c, f):
+    """Add the forces of chunk c's bars into f and advance their history (ldem.kernels.owned)."""
+    _bar_range(x, ab, table, rec, hist, brk, step, law, lo[c], lo[c + 1], f)
+
+
 @nb.njit(cache=True, parallel=True)
-def bar_forces(x, bars, L0, EA, eps_p, eps_u, eps_hist, break_step, step, law, f_buf):
+def bar_forces(x, ab, table, rec, hist, brk, lo, step, law, f):
     """Add the internal forces of all bars and advance their history strain.
 
-    x : (n_nodes, 3) current positions [m]; bars : (n_bars, 2) int64; L0 : (n_bars,) rest
-    lengths [m]; EA : (n_bars,) axial stiffness [N]; eps_p, eps_u : (n_bars,) [-];
-    eps_hist : (n_bars,) history strain, eps_r (law 0) or kappa (law 1), updated;
-    break_step : (n_bars,) int64, set to ``step`` when a bar breaks (-1 before); law : 0
-    residual, 1 damage; f_buf : (n_chunks, n_nodes, 3) internal force [N], one buffer per
-    chunk of bars (added to, summed by the caller).
+    x : (n_rows, 3) current positions [m], extended rows (ldem.kernels.owned: nodes, then the
+    chunks' ghost rows, filled); ab : (n, 3) uint32 per bar of each chunk its two extended
+    node ids and its row of ``table``, lo : (n_chunks + 1,) int64 the chunks' row ranges;
+    table, rec : (:func:`bar_data`, rec's rows as ab's); hist : (n,) history strain, eps_r
+    (law 0) or kappa (law 1), updated; brk : (n,) int32, set to ``step`` when a bar breaks
+    (-1 before); law : 0 residual, 1 damage; f : (n_rows, 3) internal force [N], added to.
     """
-    n_chunks = f_buf.shape[0]
-    n = bars.shape[0]
-    for c in nb.prange(n_chunks):
-        lo = (n * c) // n_chunks
-        hi = (n * (c + 1)) // n_chunks
-        _bar_range(x, bars, L0, EA, eps_p, eps_u, eps_hist, break_step, step, law, lo, hi, f_buf[c])
+    for c in nb.prange(lo.shape[0] - 1):
+        bar_chunk(x, ab, table, rec, hist, brk, lo, step, law, c, f)
 
 
 @nb.njit(cache=True)

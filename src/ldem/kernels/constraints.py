@@ -4,6 +4,10 @@ Every constrained DOF j (node c_node[j], component c_comp[j], group c_group[j]) 
 displacement group_u[group] at the end of the step. Its reaction is the force the constraint
 applies, R = f_int - f_ext + m (a + alpha v), with the central-difference acceleration
 a = (v_new - v_old) / dt; the work it does over the step is R dt (v_old + v_new) / 2.
+
+Each chunk (ldem.kernels.owned) imposes the DOFs of its own nodes and stores the terms of
+each DOF; :func:`constraint_sums` adds them in DOF order, so reactions and works do not depend
+on the number of chunks.
 """
 
 from __future__ import annotations
@@ -11,37 +15,60 @@ from __future__ import annotations
 import numba as nb
 
 
-@nb.njit(cache=True)
-def apply_constraints(x, v, X, f_int, f_ext, inv_mass, c_node, c_comp, c_group, c_vel,
-                      group_u, dt, alpha, reaction):
-    """Impose the constrained DOFs after :func:`ldem.kernels.integrate.sum_and_leapfrog`.
+@nb.njit(cache=True, inline="always")
+def keep_forces(f, c_node, c_comp, c_ids, lo, hi, c_f):
+    """c_f[j] = f (f_int - f_ext) at DOF j for the DOFs c_ids[lo:hi] (read before the
+    leapfrog clears f)."""
+    for k in range(lo, hi):
+        j = c_ids[k]
+        c_f[j] = f[c_node[j], c_comp[j]]
 
-    x, v, X, f_int, f_ext : (n_nodes, 3); inv_mass : (n_nodes,); c_node, c_comp, c_group :
-    (n_c,) int64; c_vel : (n_c,) last velocity of each constrained DOF [m/s], updated;
-    group_u : (n_groups,) displacement at the end of the step [m]; reaction : (n_groups,)
-    set to the summed reaction of each group [N]. Returns (work [J], kinetic energy
-    correction [J], damping power correction [W]) for these DOFs (leapfrog saw v_new = 0).
+
+@nb.njit(cache=True, inline="always")
+def constrain(x, x_out, v_out, X, mass, c_node, c_comp, c_group, c_ids, lo, hi, c_vel, c_f, group_u, dt, alpha,
+              c_out):
+    """Impose the DOFs c_ids[lo:hi] after the leapfrog (which left their v at 0).
+
+    x : (n_rows, 3) positions at t_n [m]; x_out, v_out : positions at t_n + dt and
+    velocities at t_n + dt/2, set at these DOFs; X : reference positions [m]; mass :
+    (n_nodes,) [kg]; c_node, c_comp, c_group : (n_c,) int64; c_ids : DOF ids, chunk by chunk;
+    c_vel : (n_c,) last velocity of each DOF [m/s], updated; c_f : (n_c,) f_int - f_ext at
+    each DOF [N] (:func:`keep_forces`); group_u : (n_groups,) displacement at the end of the
+    step [m]; c_out : (n_c, 4) per DOF: reaction [N], work [J], kinetic energy and damping
+    power corrections [J, W] (the leapfrog saw v_new = 0).
     """
-    for g in range(reaction.shape[0]):
-        reaction[g] = 0.0
-    work = 0.0
-    dke = 0.0
-    dpow = 0.0
-    for j in range(c_node.shape[0]):
+    for k in range(lo, hi):
+        j = c_ids[k]
         i, d, g = c_node[j], c_comp[j], c_group[j]
-        m = 1.0 / inv_mass[i] if inv_mass[i] > 0.0 else 0.0
+        m = mass[i]
         v_old = c_vel[j]
         x_old = x[i, d]
         x_new = X[i, d] + group_u[g]
         v_new = (x_new - x_old) / dt
         vm = 0.5 * (v_old + v_new)
-        r = f_int[i, d] - f_ext[i, d] + m * ((v_new - v_old) / dt + alpha * vm)
-        reaction[g] += r
-        work += r * dt * vm
+        r = c_f[j] + m * ((v_new - v_old) / dt + alpha * vm)
         seen = 0.5 * v_old
-        dke += 0.5 * m * (vm * vm - seen * seen)
-        dpow += alpha * m * (vm * vm - seen * seen)
-        x[i, d] = x_new
-        v[i, d] = v_new
+        c_out[j, 0] = r
+        c_out[j, 1] = r * dt * vm
+        c_out[j, 2] = 0.5 * m * (vm * vm - seen * seen)
+        c_out[j, 3] = alpha * m * (vm * vm - seen * seen)
+        x_out[i, d] = x_new
+        v_out[i, d] = v_new
         c_vel[j] = v_new
+
+
+@nb.njit(cache=True)
+def constraint_sums(c_group, c_out, reaction):
+    """Set reaction (n_groups,) to the summed reaction of each group [N]; returns (work [J],
+    kinetic energy correction [J], damping power correction [W]) of all DOFs, in DOF order."""
+    for g in range(reaction.shape[0]):
+        reaction[g] = 0.0
+    work = 0.0
+    dke = 0.0
+    dpow = 0.0
+    for j in range(c_out.shape[0]):
+        reaction[c_group[j]] += c_out[j, 0]
+        work += c_out[j, 1]
+        dke += c_out[j, 2]
+        dpow += c_out[j, 3]
     return work, dke, dpow

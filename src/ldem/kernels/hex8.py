@@ -17,12 +17,14 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from ldem.kernels.fma import dot3, fma
+
 #: Newton's iteration for R stops when the change (Frobenius norm) is below this. The
 #: convergence is quadratic (|R_k+1 - R| <= |R_k^-1| |R_k - R|^2 / 2, Higham 2008, Thm 8.12) and
 #: the change of step k+1 is ~ |R_k - R|, so the error left is ~ change^2 / 2 < 5e-14.
 POLAR_TOL = 3e-7
 POLAR_MAX_ITER = 30
-_FM = {"contract"}   # fused multiply-add only; no reassociation
+_FM = set()   # no fast-math: the same numbers whatever a kernel is inlined into (the step, the driver)
 #: Chunks of elements of the parallel loops (a compile-time constant: numba.get_num_threads()
 #: inside a kernel would stop Numba from caching it). Fewer threads than chunks stays correct.
 N_CHUNKS = max(2, nb.config.NUMBA_NUM_THREADS)
@@ -31,51 +33,73 @@ _SIGNS = np.array([[-1, -1, -1], [1, -1, -1], [1, 1, -1], [-1, 1, -1],
 
 
 @nb.njit(cache=True, inline="always")
-def _polar(r00, r01, r02, r10, r11, r12, r20, r21, r22):
-    """Orthogonal polar factor (9 entries, row-major) of F by Newton's iteration (R + R^-T) / 2."""
-    for _ in range(POLAR_MAX_ITER):
-        c00 = r11 * r22 - r12 * r21
-        c01 = r12 * r20 - r10 * r22
-        c02 = r10 * r21 - r11 * r20
-        c10 = r02 * r21 - r01 * r22
-        c11 = r00 * r22 - r02 * r20
-        c12 = r01 * r20 - r00 * r21
-        c20 = r01 * r12 - r02 * r11
-        c21 = r02 * r10 - r00 * r12
-        c22 = r00 * r11 - r01 * r10
-        h = 0.5 / (r00 * c00 + r01 * c01 + r02 * c02)      # R^-T = cofactor(R) / det(R)
-        d00, d01, d02 = h * c00 - 0.5 * r00, h * c01 - 0.5 * r01, h * c02 - 0.5 * r02
-        d10, d11, d12 = h * c10 - 0.5 * r10, h * c11 - 0.5 * r11, h * c12 - 0.5 * r12
-        d20, d21, d22 = h * c20 - 0.5 * r20, h * c21 - 0.5 * r21, h * c22 - 0.5 * r22
-        r00, r01, r02 = r00 + d00, r01 + d01, r02 + d02
-        r10, r11, r12 = r10 + d10, r11 + d11, r12 + d12
-        r20, r21, r22 = r20 + d20, r21 + d21, r22 + d22
-        change2 = (d00 * d00 + d01 * d01 + d02 * d02 + d10 * d10 + d11 * d11 + d12 * d12
-                   + d20 * d20 + d21 * d21 + d22 * d22)    # Frobenius: rotation invariant
-        if change2 < POLAR_TOL * POLAR_TOL:
-            break
-    return r00, r01, r02, r10, r11, r12, r20, r21, r22
+def _newton(r00, r01, r02, r10, r11, r12, r20, r21, r22):
+    """One step R <- (R + R^-T) / 2 of Newton's iteration for the polar factor: (the new R,
+    9 entries row-major, and the squared Frobenius norm of the change)."""
+    c00 = fma(r11, r22, -(r12 * r21))
+    c01 = fma(r12, r20, -(r10 * r22))
+    c02 = fma(r10, r21, -(r11 * r20))
+    c10 = fma(r02, r21, -(r01 * r22))
+    c11 = fma(r00, r22, -(r02 * r20))
+    c12 = fma(r01, r20, -(r00 * r21))
+    c20 = fma(r01, r12, -(r02 * r11))
+    c21 = fma(r02, r10, -(r00 * r12))
+    c22 = fma(r00, r11, -(r01 * r10))
+    h = 0.5 / dot3(r00, c00, r01, c01, r02, c02)       # R^-T = cofactor(R) / det(R)
+    d00, d01, d02 = fma(h, c00, -0.5 * r00), fma(h, c01, -0.5 * r01), fma(h, c02, -0.5 * r02)
+    d10, d11, d12 = fma(h, c10, -0.5 * r10), fma(h, c11, -0.5 * r11), fma(h, c12, -0.5 * r12)
+    d20, d21, d22 = fma(h, c20, -0.5 * r20), fma(h, c21, -0.5 * r21), fma(h, c22, -0.5 * r22)
+    change2 = (dot3(d00, d00, d01, d01, d02, d02) + dot3(d10, d10, d11, d11, d12, d12)
+               + dot3(d20, d20, d21, d21, d22, d22))    # Frobenius: rotation invariant
+    return ((r00 + d00, r01 + d01, r02 + d02, r10 + d10, r11 + d11, r12 + d12, r20 + d20, r21 + d21, r22 + d22),
+            change2)
 
 
 @nb.njit(cache=True, inline="always")
-def _local_displacements(x, X, hexes, e, g, dx, dX, ul):
-    """Rotation R (9-tuple, row-major) of element e; fills u_l (24,). dx, dX (8, 3) scratch."""
-    xc0 = xc1 = xc2 = Xc0 = Xc1 = Xc2 = 0.0
+def _polar(r00, r01, r02, r10, r11, r12, r20, r21, r22):
+    """Orthogonal polar factor (9 entries, row-major) of F by Newton's iteration (R + R^-T) / 2."""
+    R = (r00, r01, r02, r10, r11, r12, r20, r21, r22)
+    for _ in range(POLAR_MAX_ITER):
+        R, change2 = _newton(R[0], R[1], R[2], R[3], R[4], R[5], R[6], R[7], R[8])
+        if change2 < POLAR_TOL * POLAR_TOL:
+            break
+    return R
+
+
+@nb.njit(cache=True, inline="always")
+def polar_pair(A, B):
+    """The polar factors of two matrices A, B (9-tuples, row-major), their Newton iterations
+    interleaved (two independent chains: the iteration is bound by its latency, a division per
+    step); each stops at its own test, so each factor is the one :func:`_polar` gives."""
+    done_a = done_b = False
+    for _ in range(POLAR_MAX_ITER):
+        if not done_a:
+            A, ca = _newton(A[0], A[1], A[2], A[3], A[4], A[5], A[6], A[7], A[8])
+            done_a = ca < POLAR_TOL * POLAR_TOL
+        if not done_b:
+            B, cb = _newton(B[0], B[1], B[2], B[3], B[4], B[5], B[6], B[7], B[8])
+            done_b = cb < POLAR_TOL * POLAR_TOL
+        if done_a and done_b:
+            break
+    return A, B
+
+
+@nb.njit(cache=True, inline="always")
+def deformation_gradient(x, nd, g, dx):
+    """F = sum_a (x_a - x_c) g_a^T (9-tuple, row-major) of the element with nodes nd (8,) and
+    gradients g (8, 3) [1/m]; fills dx (8, 3) with x_a - x_c. Shared by this kernel (centre
+    gradients) and the one-point kernel's general path (its own gradients b)."""
+    c0 = c1 = c2 = 0.0
     for a in range(8):
-        n = hexes[e, a]
+        n = nd[a]
         dx[a, 0], dx[a, 1], dx[a, 2] = x[n, 0], x[n, 1], x[n, 2]
-        dX[a, 0], dX[a, 1], dX[a, 2] = X[n, 0], X[n, 1], X[n, 2]
-        xc0 += dx[a, 0]
-        xc1 += dx[a, 1]
-        xc2 += dx[a, 2]
-        Xc0 += dX[a, 0]
-        Xc1 += dX[a, 1]
-        Xc2 += dX[a, 2]
-    xc0, xc1, xc2 = 0.125 * xc0, 0.125 * xc1, 0.125 * xc2
-    Xc0, Xc1, Xc2 = 0.125 * Xc0, 0.125 * Xc1, 0.125 * Xc2
+        c0 += dx[a, 0]
+        c1 += dx[a, 1]
+        c2 += dx[a, 2]
+    c0, c1, c2 = 0.125 * c0, 0.125 * c1, 0.125 * c2
     f00 = f01 = f02 = f10 = f11 = f12 = f20 = f21 = f22 = 0.0
     for a in range(8):
-        d0, d1, d2 = dx[a, 0] - xc0, dx[a, 1] - xc1, dx[a, 2] - xc2
+        d0, d1, d2 = dx[a, 0] - c0, dx[a, 1] - c1, dx[a, 2] - c2
         dx[a, 0], dx[a, 1], dx[a, 2] = d0, d1, d2
         g0, g1, g2 = g[a, 0], g[a, 1], g[a, 2]
         f00 += d0 * g0
@@ -87,7 +111,23 @@ def _local_displacements(x, X, hexes, e, g, dx, dX, ul):
         f20 += d2 * g0
         f21 += d2 * g1
         f22 += d2 * g2
-    R = _polar(f00, f01, f02, f10, f11, f12, f20, f21, f22)
+    return f00, f01, f02, f10, f11, f12, f20, f21, f22
+
+
+@nb.njit(cache=True, inline="always")
+def _local_displacements(x, X, nd, g, dx, dX, ul):
+    """Rotation R (9-tuple, row-major) of the element with nodes nd (8,); fills u_l (24,).
+    dx, dX (8, 3) scratch."""
+    F = deformation_gradient(x, nd, g, dx)
+    Xc0 = Xc1 = Xc2 = 0.0
+    for a in range(8):
+        n = nd[a]
+        dX[a, 0], dX[a, 1], dX[a, 2] = X[n, 0], X[n, 1], X[n, 2]
+        Xc0 += dX[a, 0]
+        Xc1 += dX[a, 1]
+        Xc2 += dX[a, 2]
+    Xc0, Xc1, Xc2 = 0.125 * Xc0, 0.125 * Xc1, 0.125 * Xc2
+    R = _polar(F[0], F[1], F[2], F[3], F[4], F[5], F[6], F[7], F[8])
     for a in range(8):
         d0, d1, d2 = dx[a, 0], dx[a, 1], dx[a, 2]
         ul[3 * a] = R[0] * d0 + R[3] * d1 + R[6] * d2 - (dX[a, 0] - Xc0)
@@ -104,47 +144,48 @@ def _matvec(Kt, ul, fl):
     for j in range(0, 24, 6):
         u0, u1, u2, u3, u4, u5 = ul[j], ul[j + 1], ul[j + 2], ul[j + 3], ul[j + 4], ul[j + 5]
         for i in range(24):
-            fl[i] += ((Kt[j, i] * u0 + Kt[j + 1, i] * u1) + (Kt[j + 2, i] * u2 + Kt[j + 3, i] * u3)
-                      + (Kt[j + 4, i] * u4 + Kt[j + 5, i] * u5))
+            fl[i] += (fma(Kt[j, i], u0, Kt[j + 1, i] * u1) + fma(Kt[j + 2, i], u2, Kt[j + 3, i] * u3)
+                      + fma(Kt[j + 4, i], u4, Kt[j + 5, i] * u5))
 
 
-@nb.njit(cache=True, fastmath=_FM)
-def _forces_range(x, X, hexes, hex_type, K, dNdX, order, lo, hi, f):
-    """Add the forces of elements order[lo:hi] into f (n_nodes, 3) [N]."""
+@nb.njit(cache=True, fastmath=_FM, error_model="numpy")
+def _forces_range(x, X, nodes, hex_type, K, dNdX, lo, hi, f):
+    """Add the forces of rows lo:hi of the element lists into f (n_rows, 3) [N]."""
     dx = np.empty((8, 3))
     dX = np.empty((8, 3))
     ul = np.empty(24)
     fl = np.empty(24)
-    for q in range(lo, hi):
-        e = order[q]
+    for e in range(lo, hi):
         t = hex_type[e]
-        R = _local_displacements(x, X, hexes, e, dNdX[t], dx, dX, ul)
+        nd = nodes[e]
+        R = _local_displacements(x, X, nd, dNdX[t], dx, dX, ul)
         _matvec(K[t], ul, fl)
         for a in range(8):
-            n = hexes[e, a]
+            n = nd[a]
             f0, f1, f2 = fl[3 * a], fl[3 * a + 1], fl[3 * a + 2]
             f[n, 0] += R[0] * f0 + R[1] * f1 + R[2] * f2
             f[n, 1] += R[3] * f0 + R[4] * f1 + R[5] * f2
             f[n, 2] += R[6] * f0 + R[7] * f1 + R[8] * f2
 
 
-@nb.njit(cache=True, parallel=True)
-def hex_forces_chunked(x, X, hexes, hex_type, K, dNdX, f_buf):
-    """Add the corotational internal forces of all hexahedra to the per-thread buffers.
+@nb.njit(cache=True)
+def hex_chunk(x, X, nodes, lo, hex_type, K, dNdX, c, f):
+    """Add the forces of chunk c's elements into f (ldem.kernels.owned)."""
+    _forces_range(x, X, nodes, hex_type, K, dNdX, lo[c], lo[c + 1], f)
 
-    x, X : (n_nodes, 3) current and reference positions [m]; hexes : (n_hex, 8) int64, VTK
-    order; hex_type : (n_hex,) int32 into K (n_types, 24, 24) [N/m], symmetric, and dNdX
-    (n_types, 8, 3) [1/m] (ldem.model.elements.element_types); f_buf : (n_chunks, n_nodes, 3)
-    internal forces [N], the buffers of ldem.kernels.bars.bar_forces: contiguous chunk c of
-    the elements adds into f_buf[c] (no races), and the caller sums them
-    (ldem.kernels.integrate.sum_and_leapfrog).
+
+@nb.njit(cache=True, parallel=True)
+def hex_forces(x, X, nodes, lo, hex_type, K, dNdX, f):
+    """Add the corotational internal forces of hexahedra into f.
+
+    x, X : (n_rows, 3) current and reference positions [m], extended rows (ldem.kernels.owned:
+    nodes, then the chunks' ghost rows, filled); nodes : (n, 8) uint32, VTK order, extended
+    node ids of the elements of each chunk, lo : (n_chunks + 1,) int64 their row ranges;
+    hex_type : (n,) int32 into K (n_types, 24, 24) [N/m], symmetric, and dNdX (n_types, 8, 3)
+    [1/m] (ldem.model.elements.element_types); f : (n_rows, 3) internal forces [N], added to.
     """
-    n_chunks = f_buf.shape[0]
-    n = hexes.shape[0]
-    order = np.arange(n)
-    for c in nb.prange(n_chunks):
-        lo, hi = (n * c) // n_chunks, (n * (c + 1)) // n_chunks
-        _forces_range(x, X, hexes, hex_type, K, dNdX, order, lo, hi, f_buf[c])
+    for c in nb.prange(lo.shape[0] - 1):
+        hex_chunk(x, X, nodes, lo, hex_type, K, dNdX, c, f)
 
 
 @nb.njit(cache=True, inline="always")
@@ -186,7 +227,7 @@ def _energies_range(x, X, hexes, hex_type, K, K1, lo, hi):
     for e in range(lo, hi):
         t = hex_type[e]
         _centre_gradients(X, hexes, e, g)
-        _local_displacements(x, X, hexes, e, g, dx, dX, ul)
+        _local_displacements(x, X, hexes[e], g, dx, dX, ul)
         _matvec(K[t], ul, fl)
         _matvec(K1[t], ul, f1)
         for i in range(24):
@@ -222,7 +263,7 @@ def _stresses_range(x, X, hexes, hex_type, dNdX, E_of_hex, nu_of_hex, lo, hi, ou
     S = np.empty((3, 3))
     for e in range(lo, hi):
         g = dNdX[hex_type[e]]
-        R = _local_displacements(x, X, hexes, e, g, dx, dX, ul)
+        R = _local_displacements(x, X, hexes[e], g, dx, dX, ul)
         for i in range(3):
             for j in range(3):
                 s = 0.0

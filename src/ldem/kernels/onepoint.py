@@ -28,9 +28,10 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from ldem.kernels.hex8 import N_CHUNKS, _polar
+from ldem.kernels.fma import dot3, fma
+from ldem.kernels.hex8 import N_CHUNKS, _polar, deformation_gradient, polar_pair
 
-_FM = {"contract"}   # fused multiply-add only; no reassociation
+_FM = set()   # no fast-math: the same numbers whatever a kernel is inlined into (the step, the driver)
 HG_NONE, HG_ISOTROPIC, HG_FULL, HG_BLOCKS = 0, 1, 2, 3   # as ldem.model.hourglass
 
 
@@ -68,18 +69,18 @@ def _transform(x, nd):
 @nb.njit(cache=True, inline="always", fastmath=_FM)
 def _affine_gradient(D0, D1, D2, B):
     """sum_a d_a b_a^T (9-tuple, row-major) with b_a,k = sum_j B[j, k] s_a,j (B = beta[:3])."""
-    return (D0[0] * B[0, 0] + D0[1] * B[1, 0] + D0[2] * B[2, 0], D0[0] * B[0, 1] + D0[1] * B[1, 1] + D0[2] * B[2, 1],
-            D0[0] * B[0, 2] + D0[1] * B[1, 2] + D0[2] * B[2, 2], D1[0] * B[0, 0] + D1[1] * B[1, 0] + D1[2] * B[2, 0],
-            D1[0] * B[0, 1] + D1[1] * B[1, 1] + D1[2] * B[2, 1], D1[0] * B[0, 2] + D1[1] * B[1, 2] + D1[2] * B[2, 2],
-            D2[0] * B[0, 0] + D2[1] * B[1, 0] + D2[2] * B[2, 0], D2[0] * B[0, 1] + D2[1] * B[1, 1] + D2[2] * B[2, 1],
-            D2[0] * B[0, 2] + D2[1] * B[1, 2] + D2[2] * B[2, 2])
+    return (dot3(D0[0], B[0, 0], D0[1], B[1, 0], D0[2], B[2, 0]), dot3(D0[0], B[0, 1], D0[1], B[1, 1], D0[2], B[2, 1]),
+            dot3(D0[0], B[0, 2], D0[1], B[1, 2], D0[2], B[2, 2]), dot3(D1[0], B[0, 0], D1[1], B[1, 0], D1[2], B[2, 0]),
+            dot3(D1[0], B[0, 1], D1[1], B[1, 1], D1[2], B[2, 1]), dot3(D1[0], B[0, 2], D1[1], B[1, 2], D1[2], B[2, 2]),
+            dot3(D2[0], B[0, 0], D2[1], B[1, 0], D2[2], B[2, 0]), dot3(D2[0], B[0, 1], D2[1], B[1, 1], D2[2], B[2, 1]),
+            dot3(D2[0], B[0, 2], D2[1], B[1, 2], D2[2], B[2, 2]))
 
 
 @nb.njit(cache=True, inline="always", fastmath=_FM)
 def _affine_nodal(m0, m1, m2, B, h1, h2, h3, h4):
     """Nodal values of one component of m . b_a + sum_alpha Gamma_alpha,a h_alpha."""
-    return _iwht(m0 * B[0, 0] + m1 * B[0, 1] + m2 * B[0, 2], m0 * B[1, 0] + m1 * B[1, 1] + m2 * B[1, 2],
-                 m0 * B[2, 0] + m1 * B[2, 1] + m2 * B[2, 2], h1, h2, h3, h4)
+    return _iwht(dot3(m0, B[0, 0], m1, B[0, 1], m2, B[0, 2]), dot3(m0, B[1, 0], m1, B[1, 1], m2, B[1, 2]),
+                 dot3(m0, B[2, 0], m1, B[2, 1], m2, B[2, 2]), h1, h2, h3, h4)
 
 
 # --- shared parts ----------------------------------------------------------------------
@@ -91,12 +92,12 @@ def _stiffness_product(Kq, kind, t, q, Q):
     if kind == HG_BLOCKS:
         K = Kq[t]
         q0, q4, q8 = q[0], q[4], q[8]
-        Q[0] = K[0, 0] * q0 + K[0, 4] * q4 + K[0, 8] * q8
-        Q[4] = K[4, 0] * q0 + K[4, 4] * q4 + K[4, 8] * q8
-        Q[8] = K[8, 0] * q0 + K[8, 4] * q4 + K[8, 8] * q8
-        Q[1], Q[3] = K[1, 1] * q[1] + K[1, 3] * q[3], K[3, 1] * q[1] + K[3, 3] * q[3]
-        Q[2], Q[6] = K[2, 2] * q[2] + K[2, 6] * q[6], K[6, 2] * q[2] + K[6, 6] * q[6]
-        Q[5], Q[7] = K[5, 5] * q[5] + K[5, 7] * q[7], K[7, 5] * q[5] + K[7, 7] * q[7]
+        Q[0] = dot3(K[0, 0], q0, K[0, 4], q4, K[0, 8], q8)
+        Q[4] = dot3(K[4, 0], q0, K[4, 4], q4, K[4, 8], q8)
+        Q[8] = dot3(K[8, 0], q0, K[8, 4], q4, K[8, 8], q8)
+        Q[1], Q[3] = fma(K[1, 1], q[1], K[1, 3] * q[3]), fma(K[3, 1], q[1], K[3, 3] * q[3])
+        Q[2], Q[6] = fma(K[2, 2], q[2], K[2, 6] * q[6]), fma(K[6, 2], q[2], K[6, 6] * q[6])
+        Q[5], Q[7] = fma(K[5, 5], q[5], K[5, 7] * q[7]), fma(K[7, 5], q[5], K[7, 7] * q[7])
         Q[9], Q[10], Q[11] = K[9, 9] * q[9], K[10, 10] * q[10], K[11, 11] * q[11]
         return
     for i in range(12):
@@ -110,15 +111,15 @@ def _stiffness_product(Kq, kind, t, q, Q):
 @nb.njit(cache=True, inline="always", fastmath=_FM)
 def _stress(R, F, lam, mu, V):
     """V sigma (6: xx, yy, zz, yz, xz, xy) [N m] and the strain sym(R^T F) - I (6, tensor shear)."""
-    u00 = R[0] * F[0] + R[3] * F[3] + R[6] * F[6]
-    u11 = R[1] * F[1] + R[4] * F[4] + R[7] * F[7]
-    u22 = R[2] * F[2] + R[5] * F[5] + R[8] * F[8]
-    u01 = R[0] * F[1] + R[3] * F[4] + R[6] * F[7]
-    u10 = R[1] * F[0] + R[4] * F[3] + R[7] * F[6]
-    u02 = R[0] * F[2] + R[3] * F[5] + R[6] * F[8]
-    u20 = R[2] * F[0] + R[5] * F[3] + R[8] * F[6]
-    u12 = R[1] * F[2] + R[4] * F[5] + R[7] * F[8]
-    u21 = R[2] * F[1] + R[5] * F[4] + R[8] * F[7]
+    u00 = dot3(R[0], F[0], R[3], F[3], R[6], F[6])
+    u11 = dot3(R[1], F[1], R[4], F[4], R[7], F[7])
+    u22 = dot3(R[2], F[2], R[5], F[5], R[8], F[8])
+    u01 = dot3(R[0], F[1], R[3], F[4], R[6], F[7])
+    u10 = dot3(R[1], F[0], R[4], F[3], R[7], F[6])
+    u02 = dot3(R[0], F[2], R[3], F[5], R[6], F[8])
+    u20 = dot3(R[2], F[0], R[5], F[3], R[8], F[6])
+    u12 = dot3(R[1], F[2], R[4], F[5], R[7], F[8])
+    u21 = dot3(R[2], F[1], R[5], F[4], R[8], F[7])
     e00, e11, e22 = u00 - 1.0, u11 - 1.0, u22 - 1.0
     e12, e02, e01 = 0.5 * (u12 + u21), 0.5 * (u02 + u20), 0.5 * (u01 + u10)
     p = lam * (e00 + e11 + e22)
@@ -130,11 +131,11 @@ def _stress(R, F, lam, mu, V):
 @nb.njit(cache=True, inline="always", fastmath=_FM)
 def _rotated_stress(R, s):
     """R s (9-tuple, row-major) of s (6, Voigt): the one-point force is (R s) b_a."""
-    return (R[0] * s[0] + R[1] * s[5] + R[2] * s[4], R[0] * s[5] + R[1] * s[1] + R[2] * s[3],
-            R[0] * s[4] + R[1] * s[3] + R[2] * s[2], R[3] * s[0] + R[4] * s[5] + R[5] * s[4],
-            R[3] * s[5] + R[4] * s[1] + R[5] * s[3], R[3] * s[4] + R[4] * s[3] + R[5] * s[2],
-            R[6] * s[0] + R[7] * s[5] + R[8] * s[4], R[6] * s[5] + R[7] * s[1] + R[8] * s[3],
-            R[6] * s[4] + R[7] * s[3] + R[8] * s[2])
+    return (dot3(R[0], s[0], R[1], s[5], R[2], s[4]), dot3(R[0], s[5], R[1], s[1], R[2], s[3]),
+            dot3(R[0], s[4], R[1], s[3], R[2], s[2]), dot3(R[3], s[0], R[4], s[5], R[5], s[4]),
+            dot3(R[3], s[5], R[4], s[1], R[5], s[3]), dot3(R[3], s[4], R[4], s[3], R[5], s[2]),
+            dot3(R[6], s[0], R[7], s[5], R[8], s[4]), dot3(R[6], s[5], R[7], s[1], R[8], s[3]),
+            dot3(R[6], s[4], R[7], s[3], R[8], s[2]))
 
 
 @nb.njit(cache=True, inline="always", fastmath=_FM)
@@ -148,18 +149,47 @@ def _generalized(R, h, Kq, kind, t, q, Q, H):
         return
     for al in range(4):
         h0, h1, h2 = h[3 * al], h[3 * al + 1], h[3 * al + 2]
-        q[3 * al] = R[0] * h0 + R[3] * h1 + R[6] * h2
-        q[3 * al + 1] = R[1] * h0 + R[4] * h1 + R[7] * h2
-        q[3 * al + 2] = R[2] * h0 + R[5] * h1 + R[8] * h2
+        q[3 * al] = dot3(R[0], h0, R[3], h1, R[6], h2)
+        q[3 * al + 1] = dot3(R[1], h0, R[4], h1, R[7], h2)
+        q[3 * al + 2] = dot3(R[2], h0, R[5], h1, R[8], h2)
     _stiffness_product(Kq, kind, t, q, Q)
     for al in range(4):
         Q0, Q1, Q2 = Q[3 * al], Q[3 * al + 1], Q[3 * al + 2]
-        H[3 * al] = R[0] * Q0 + R[1] * Q1 + R[2] * Q2
-        H[3 * al + 1] = R[3] * Q0 + R[4] * Q1 + R[5] * Q2
-        H[3 * al + 2] = R[6] * Q0 + R[7] * Q1 + R[8] * Q2
+        H[3 * al] = dot3(R[0], Q0, R[1], Q1, R[2], Q2)
+        H[3 * al + 1] = dot3(R[3], Q0, R[4], Q1, R[5], Q2)
+        H[3 * al + 2] = dot3(R[6], Q0, R[7], Q1, R[8], Q2)
 
 
 # --- one element of each path ----------------------------------------------------------
+
+@nb.njit(cache=True, inline="always", fastmath=_FM)
+def _rotate_back(R, h0, h1, h2):
+    """R^T h (3-tuple) of a global vector h."""
+    return dot3(R[0], h0, R[3], h1, R[6], h2), dot3(R[1], h0, R[4], h1, R[7], h2), dot3(R[2], h0, R[5], h1, R[8], h2)
+
+
+@nb.njit(cache=True, inline="always", fastmath=_FM)
+def _affine_blocks(R, X0, X1, X2, K):
+    """:func:`_affine_hourglass` of a box's block-sparse Kq (HG_BLOCKS), in registers: the same
+    products as :func:`_stiffness_product` on q = R^T h, then R Q."""
+    q0, q1, q2 = _rotate_back(R, X0[3], X1[3], X2[3])
+    q3, q4, q5 = _rotate_back(R, X0[4], X1[4], X2[4])
+    q6, q7, q8 = _rotate_back(R, X0[5], X1[5], X2[5])
+    q9, q10, q11 = _rotate_back(R, X0[6], X1[6], X2[6])
+    Q0 = dot3(K[0, 0], q0, K[0, 4], q4, K[0, 8], q8)
+    Q4 = dot3(K[4, 0], q0, K[4, 4], q4, K[4, 8], q8)
+    Q8 = dot3(K[8, 0], q0, K[8, 4], q4, K[8, 8], q8)
+    Q1, Q3 = fma(K[1, 1], q1, K[1, 3] * q3), fma(K[3, 1], q1, K[3, 3] * q3)
+    Q2, Q6 = fma(K[2, 2], q2, K[2, 6] * q6), fma(K[6, 2], q2, K[6, 6] * q6)
+    Q5, Q7 = fma(K[5, 5], q5, K[5, 7] * q7), fma(K[7, 5], q5, K[7, 7] * q7)
+    Q9, Q10, Q11 = K[9, 9] * q9, K[10, 10] * q10, K[11, 11] * q11
+    return ((dot3(R[0], Q0, R[1], Q1, R[2], Q2), dot3(R[0], Q3, R[1], Q4, R[2], Q5),
+             dot3(R[0], Q6, R[1], Q7, R[2], Q8), dot3(R[0], Q9, R[1], Q10, R[2], Q11)),
+            (dot3(R[3], Q0, R[4], Q1, R[5], Q2), dot3(R[3], Q3, R[4], Q4, R[5], Q5),
+             dot3(R[3], Q6, R[4], Q7, R[5], Q8), dot3(R[3], Q9, R[4], Q10, R[5], Q11)),
+            (dot3(R[6], Q0, R[7], Q1, R[8], Q2), dot3(R[6], Q3, R[7], Q4, R[8], Q5),
+             dot3(R[6], Q6, R[7], Q7, R[8], Q8), dot3(R[6], Q9, R[7], Q10, R[8], Q11)))
+
 
 @nb.njit(cache=True, inline="always", fastmath=_FM)
 def _affine_hourglass(R, X0, X1, X2, Kq, kind, t, q, Q):
@@ -169,27 +199,26 @@ def _affine_hourglass(R, X0, X1, X2, Kq, kind, t, q, Q):
         k = Kq[t, 0, 0]
         return ((k * X0[3], k * X0[4], k * X0[5], k * X0[6]), (k * X1[3], k * X1[4], k * X1[5], k * X1[6]),
                 (k * X2[3], k * X2[4], k * X2[5], k * X2[6]))
+    if kind == HG_BLOCKS:
+        return _affine_blocks(R, X0, X1, X2, Kq[t])
     for al in range(4):
         h0, h1, h2 = X0[3 + al], X1[3 + al], X2[3 + al]
-        q[3 * al] = R[0] * h0 + R[3] * h1 + R[6] * h2
-        q[3 * al + 1] = R[1] * h0 + R[4] * h1 + R[7] * h2
-        q[3 * al + 2] = R[2] * h0 + R[5] * h1 + R[8] * h2
+        q[3 * al] = dot3(R[0], h0, R[3], h1, R[6], h2)
+        q[3 * al + 1] = dot3(R[1], h0, R[4], h1, R[7], h2)
+        q[3 * al + 2] = dot3(R[2], h0, R[5], h1, R[8], h2)
     _stiffness_product(Kq, kind, t, q, Q)
-    return ((R[0] * Q[0] + R[1] * Q[1] + R[2] * Q[2], R[0] * Q[3] + R[1] * Q[4] + R[2] * Q[5],
-             R[0] * Q[6] + R[1] * Q[7] + R[2] * Q[8], R[0] * Q[9] + R[1] * Q[10] + R[2] * Q[11]),
-            (R[3] * Q[0] + R[4] * Q[1] + R[5] * Q[2], R[3] * Q[3] + R[4] * Q[4] + R[5] * Q[5],
-             R[3] * Q[6] + R[4] * Q[7] + R[5] * Q[8], R[3] * Q[9] + R[4] * Q[10] + R[5] * Q[11]),
-            (R[6] * Q[0] + R[7] * Q[1] + R[8] * Q[2], R[6] * Q[3] + R[7] * Q[4] + R[8] * Q[5],
-             R[6] * Q[6] + R[7] * Q[7] + R[8] * Q[8], R[6] * Q[9] + R[7] * Q[10] + R[8] * Q[11]))
+    return ((dot3(R[0], Q[0], R[1], Q[1], R[2], Q[2]), dot3(R[0], Q[3], R[1], Q[4], R[2], Q[5]),
+             dot3(R[0], Q[6], R[1], Q[7], R[2], Q[8]), dot3(R[0], Q[9], R[1], Q[10], R[2], Q[11])),
+            (dot3(R[3], Q[0], R[4], Q[1], R[5], Q[2]), dot3(R[3], Q[3], R[4], Q[4], R[5], Q[5]),
+             dot3(R[3], Q[6], R[4], Q[7], R[5], Q[8]), dot3(R[3], Q[9], R[4], Q[10], R[5], Q[11])),
+            (dot3(R[6], Q[0], R[7], Q[1], R[8], Q[2]), dot3(R[6], Q[3], R[7], Q[4], R[8], Q[5]),
+             dot3(R[6], Q[6], R[7], Q[7], R[8], Q[8]), dot3(R[6], Q[9], R[7], Q[10], R[8], Q[11])))
 
 
 @nb.njit(cache=True, inline="always", fastmath=_FM)
-def _affine_element(x, v, nd, t, beta, volume, Kq, cq, moduli, kind, q, Q, f, f_hg):
-    """Add the forces of an affine element with nodes nd (8,) into f (and f_hg)."""
-    B = beta[t]
-    X0, X1, X2 = _transform(x, nd)
-    F = _affine_gradient(X0, X1, X2, B)
-    R = _polar(F[0], F[1], F[2], F[3], F[4], F[5], F[6], F[7], F[8])
+def _affine_finish(v, nd, t, B, X0, X1, X2, F, R, volume, Kq, cq, moduli, kind, q, Q, f, f_hg):
+    """Add the forces of an affine element with nodes nd (8,) into f (and f_hg), from the
+    Walsh coefficients X0, X1, X2 of its positions, F and its rotation R."""
     s, _ = _stress(R, F, moduli[t, 0], moduli[t, 1], volume[t])
     S = _rotated_stress(R, s)
     z = (0.0, 0.0, 0.0, 0.0)
@@ -220,31 +249,27 @@ def _affine_element(x, v, nd, t, beta, volume, Kq, cq, moduli, kind, q, Q, f, f_
 
 
 @nb.njit(cache=True, inline="always", fastmath=_FM)
-def _general_gradient(x, nd, b, t, dx):
-    """sum_a (x_a - x_c) b_a^T (9-tuple, row-major); fills dx (8, 3) with x_a - x_c."""
-    c0 = c1 = c2 = 0.0
-    for a in range(8):
-        n = nd[a]
-        dx[a, 0], dx[a, 1], dx[a, 2] = x[n, 0], x[n, 1], x[n, 2]
-        c0 += dx[a, 0]
-        c1 += dx[a, 1]
-        c2 += dx[a, 2]
-    c0, c1, c2 = 0.125 * c0, 0.125 * c1, 0.125 * c2
-    f00 = f01 = f02 = f10 = f11 = f12 = f20 = f21 = f22 = 0.0
-    for a in range(8):
-        d0, d1, d2 = dx[a, 0] - c0, dx[a, 1] - c1, dx[a, 2] - c2
-        dx[a, 0], dx[a, 1], dx[a, 2] = d0, d1, d2
-        g0, g1, g2 = b[t, a, 0], b[t, a, 1], b[t, a, 2]
-        f00 += d0 * g0
-        f01 += d0 * g1
-        f02 += d0 * g2
-        f10 += d1 * g0
-        f11 += d1 * g1
-        f12 += d1 * g2
-        f20 += d2 * g0
-        f21 += d2 * g1
-        f22 += d2 * g2
-    return f00, f01, f02, f10, f11, f12, f20, f21, f22
+def _affine_element(x, v, nd, t, beta, volume, Kq, cq, moduli, kind, q, Q, f, f_hg):
+    """Add the forces of an affine element with nodes nd (8,) into f (and f_hg)."""
+    B = beta[t]
+    X0, X1, X2 = _transform(x, nd)
+    F = _affine_gradient(X0, X1, X2, B)
+    R = _polar(F[0], F[1], F[2], F[3], F[4], F[5], F[6], F[7], F[8])
+    _affine_finish(v, nd, t, B, X0, X1, X2, F, R, volume, Kq, cq, moduli, kind, q, Q, f, f_hg)
+
+
+@nb.njit(cache=True, inline="always", fastmath=_FM)
+def _affine_pair(x, v, na, nb_, ta, tb, beta, volume, Kq, cq, moduli, hg_kind, q, Q, f, f_hg):
+    """:func:`_affine_element` of two elements, their polar decompositions interleaved (the
+    same numbers as one at a time)."""
+    Ba, Bb = beta[ta], beta[tb]
+    Xa0, Xa1, Xa2 = _transform(x, na)
+    Xb0, Xb1, Xb2 = _transform(x, nb_)
+    Fa = _affine_gradient(Xa0, Xa1, Xa2, Ba)
+    Fb = _affine_gradient(Xb0, Xb1, Xb2, Bb)
+    Ra, Rb = polar_pair(Fa, Fb)
+    _affine_finish(v, na, ta, Ba, Xa0, Xa1, Xa2, Fa, Ra, volume, Kq, cq, moduli, hg_kind[ta], q, Q, f, f_hg)
+    _affine_finish(v, nb_, tb, Bb, Xb0, Xb1, Xb2, Fb, Rb, volume, Kq, cq, moduli, hg_kind[tb], q, Q, f, f_hg)
 
 
 @nb.njit(cache=True, inline="always", fastmath=_FM)
@@ -264,7 +289,7 @@ def _project(gamma, t, d, nd, gather, h):
 @nb.njit(cache=True, inline="always", fastmath=_FM)
 def _general_element(x, v, nd, t, b, gamma, volume, Kq, cq, moduli, kind, dx, h, q, Q, H, f, f_hg):
     """Add the forces of a (distorted) element with nodes nd (8,) into f (and f_hg)."""
-    F = _general_gradient(x, nd, b, t, dx)
+    F = deformation_gradient(x, nd, b[t], dx)
     R = _polar(F[0], F[1], F[2], F[3], F[4], F[5], F[6], F[7], F[8])
     s, _ = _stress(R, F, moduli[t, 0], moduli[t, 1], volume[t])
     S = _rotated_stress(R, s)
@@ -297,41 +322,52 @@ def _general_element(x, v, nd, t, b, gamma, volume, Kq, cq, moduli, kind, dx, h,
 
 # --- kernels ---------------------------------------------------------------------------
 
-@nb.njit(cache=True, fastmath=_FM)
+@nb.njit(cache=True, fastmath=_FM, error_model="numpy")
 def _point_range(x, v, nodes, type_id, b, gamma, beta, affine, volume, Kq, cq, moduli, hg_kind, lo, hi, f, f_hg):
-    """Add the forces of elements lo:hi into f (n_nodes, 3) [N], the viscous part also into f_hg."""
+    """Add the forces of rows lo:hi of the element lists into f (n_rows, 3) [N], the viscous
+    part also into f_hg; consecutive affine elements two at a time (:func:`_affine_pair`)."""
     dx = np.empty((8, 3))
     h, q, Q, H = np.empty(12), np.empty(12), np.empty(12), np.empty(12)
-    for e in range(lo, hi):
+    e = lo
+    while e < hi:
         t = type_id[e]
+        if affine[t] and e + 1 < hi and affine[type_id[e + 1]]:
+            _affine_pair(x, v, nodes[e], nodes[e + 1], t, type_id[e + 1], beta, volume, Kq, cq, moduli, hg_kind, q, Q,
+                         f, f_hg)
+            e += 2
+            continue
         if affine[t]:
             _affine_element(x, v, nodes[e], t, beta, volume, Kq, cq, moduli, hg_kind[t], q, Q, f, f_hg)
         else:
             _general_element(x, v, nodes[e], t, b, gamma, volume, Kq, cq, moduli, hg_kind[t], dx, h, q, Q, H,
                              f, f_hg)
+        e += 1
+
+
+@nb.njit(cache=True)
+def point_chunk(x, v, nodes, lo, type_id, b, gamma, beta, affine, volume, Kq, cq, moduli, hg_kind, c, f, f_hg):
+    """Add the forces of chunk c's elements into f and f_hg (ldem.kernels.owned)."""
+    _point_range(x, v, nodes, type_id, b, gamma, beta, affine, volume, Kq, cq, moduli, hg_kind, lo[c], lo[c + 1],
+                 f, f_hg)
 
 
 @nb.njit(cache=True, parallel=True)
-def point_forces_chunked(x, v, nodes, type_id, b, gamma, beta, affine, volume, Kq, cq, moduli, hg_kind,
-                         f_buf, hg_buf):
-    """Add the internal forces of one-point hexahedra to the per-thread buffers.
+def point_forces(x, v, nodes, lo, type_id, b, gamma, beta, affine, volume, Kq, cq, moduli, hg_kind, f, f_hg):
+    """Add the internal forces of the vector kernel's hexahedra into f.
 
-    x : (n_nodes, 3) current positions [m]; v : (n_nodes, 3) velocities v(t_n - dt/2) [m/s]
-    (read by the viscous types only); nodes : (n_hex, 8) int64, VTK order; type_id : (n_hex,)
-    int32 into the per-type data of ldem.model.elements.OnePointData (``kernel_args()``):
-    b (n_types, 8, 3) [1/m], gamma (n_types, 4, 8), beta (n_types, 7, 3) [1/m], affine
+    x : (n_rows, 3) current positions [m], v : (n_rows, 3) velocities v(t_n - dt/2) [m/s]
+    (read by the viscous types only), extended rows (ldem.kernels.owned: nodes, then the
+    chunks' ghost rows, filled); nodes : (n, 8) uint32, VTK order, extended node ids of the
+    elements of each chunk, lo : (n_chunks + 1,) int64 their row ranges; type_id : (n,) int32
+    into the per-type data of ldem.model.elements.OnePointData (``kernel_args()``): b
+    (n_types, 8, 3) [1/m], gamma (n_types, 4, 8), beta (n_types, 7, 3) [1/m], affine
     (n_types,) int8, volume (n_types,) [m^3], Kq (n_types, 12, 12) [N/m], cq (n_types,)
-    [N s/m], moduli (n_types, 2) lambda, mu [Pa], hg_kind (n_types,) int8; f_buf :
-    (n_chunks, n_nodes, 3) [N], the buffers of ldem.kernels.bars.bar_forces (chunk c of the
-    elements adds into f_buf[c]); hg_buf : (n_chunks, n_nodes, 3) [N], the viscous hourglass
-    forces alone, added too ((n_chunks, 0, 3) when no type is viscous).
+    [N s/m], moduli (n_types, 2) lambda, mu [Pa], hg_kind (n_types,) int8; f : (n_rows, 3)
+    [N], added to; f_hg : the viscous hourglass forces alone, added too (same shape; (0, 3)
+    when no type is viscous).
     """
-    n_chunks = f_buf.shape[0]
-    n = nodes.shape[0]
-    for k in nb.prange(n_chunks):
-        lo, hi = (n * k) // n_chunks, (n * (k + 1)) // n_chunks
-        _point_range(x, v, nodes, type_id, b, gamma, beta, affine, volume, Kq, cq, moduli, hg_kind, lo, hi,
-                     f_buf[k], hg_buf[k])
+    for c in nb.prange(lo.shape[0] - 1):
+        point_chunk(x, v, nodes, lo, type_id, b, gamma, beta, affine, volume, Kq, cq, moduli, hg_kind, c, f, f_hg)
 
 
 @nb.njit(cache=True, fastmath=_FM)
@@ -348,7 +384,7 @@ def _point_energies_range(x, nodes, type_id, b, gamma, beta, affine, volume, Kq,
             for al in range(4):
                 h[3 * al], h[3 * al + 1], h[3 * al + 2] = X0[3 + al], X1[3 + al], X2[3 + al]
         else:
-            F = _general_gradient(x, nd, b, t, dx)
+            F = deformation_gradient(x, nd, b[t], dx)
             _project(gamma, t, dx, nd, False, h)
         R = _polar(F[0], F[1], F[2], F[3], F[4], F[5], F[6], F[7], F[8])
         s, eps = _stress(R, F, moduli[t, 0], moduli[t, 1], volume[t])
@@ -368,7 +404,7 @@ def _point_energies_range(x, nodes, type_id, b, gamma, beta, affine, volume, Kq,
 def point_energies(x, nodes, type_id, b, gamma, beta, affine, volume, Kq, moduli, hg_kind):
     """(elastic, hourglass) energy [J] of one-point hexahedra: sums of 0.5 u_l.K u_l and of
     its stiffness hourglass part 0.5 q.Kq q (0 for the viscous types). Arrays as
-    :func:`point_forces_chunked`."""
+    :func:`point_forces`."""
     n = nodes.shape[0]
     parts = np.zeros((N_CHUNKS, 2))
     for k in nb.prange(N_CHUNKS):
@@ -377,19 +413,3 @@ def point_energies(x, nodes, type_id, b, gamma, beta, affine, volume, Kq, moduli
         parts[k, 0] = el
         parts[k, 1] = hg
     return parts[:, 0].sum(), parts[:, 1].sum()
-
-
-@nb.njit(cache=True, parallel=True)
-def buffer_power(buf, v_old, v):
-    """sum over chunks and nodes of buf[c] . (v_old + v) / 2 [W]: the power of the forces in the
-    per-thread buffers buf (n_chunks, n_nodes, 3) [N] at the mean velocity [m/s]; zeroes buf."""
-    n = v.shape[0]
-    total = 0.0
-    for i in nb.prange(n):
-        p = 0.0
-        for k in range(buf.shape[0]):
-            for d in range(3):
-                p += buf[k, i, d] * 0.5 * (v_old[i, d] + v[i, d])
-                buf[k, i, d] = 0.0
-        total += p
-    return total

@@ -2,6 +2,8 @@
 
 Each ``*_ref`` computes what the kernel of the same name computes, as a new array, with loops
 or whole-array expressions that read like the equations of the kernel modules' docstrings.
+The reference of the compiled step driver (ldem.kernels.driver) is ldem.dynamics.step.step,
+one kernel call per part of the step (tests/verification/test_driver.py).
 """
 
 from __future__ import annotations
@@ -25,7 +27,8 @@ def envelope_ref(eps, eps_p, eps_u):
 
 
 def bar_forces_ref(x, bars, L0, EA, eps_p, eps_u, eps_hist, law):
-    """Reference of :func:`ldem.kernels.bars.bar_forces`: (f (n_nodes, 3) [N], new eps_hist)."""
+    """Reference of :func:`ldem.kernels.bars.bar_forces` on model-order arrays: (f (n_nodes, 3) [N],
+    new eps_hist)."""
     d = x[bars[:, 1]] - x[bars[:, 0]]
     length = np.linalg.norm(d, axis=1)
     eps = (length - L0) / L0
@@ -70,7 +73,7 @@ def _local_ref(x, X, nodes, g):
 
 
 def hex_forces_ref(x, X, hexes, hex_type, K, dNdX):
-    """Reference of :func:`ldem.kernels.hex8.hex_forces_chunked`: internal forces (n_nodes, 3) [N]."""
+    """Reference of :func:`ldem.kernels.hex8.hex_forces`: internal forces (n_nodes, 3) [N]."""
     f = np.zeros_like(np.asarray(x, dtype=np.float64))
     for e, nodes in enumerate(hexes):
         t = hex_type[e]
@@ -105,7 +108,7 @@ def hex_stresses_ref(x, X, hexes, hex_type, dNdX, E_of_hex, nu_of_hex):
 
 
 def point_forces_ref(x, v, X, nodes, type_id, b, volume, gamma, Kq, cq, moduli):
-    """Reference of :func:`ldem.kernels.onepoint.point_forces_chunked`: (f_int (n_nodes, 3),
+    """Reference of :func:`ldem.kernels.onepoint.point_forces`: (f_int (n_nodes, 3),
     viscous hourglass forces (n_nodes, 3)) [N], from the local displacements u_l and the
     velocities v [m/s]: f = R (V B^T sigma + gamma^T Kq (gamma u_l)) + gamma^T cq (gamma v)."""
     f = np.zeros_like(np.asarray(x, dtype=np.float64))
@@ -144,13 +147,12 @@ def point_energies_ref(x, X, nodes, type_id, b, volume, gamma, Kq, moduli):
 
 # --- time update -----------------------------------------------------------------------------
 
-def sum_and_leapfrog_ref(x, v, f_buf, f_ext, inv_mass, free, dt, alpha):
-    """Reference of :func:`ldem.kernels.integrate.sum_and_leapfrog`: (x, v, f_int, damping
-    power [W], kinetic energy [J]) as new arrays."""
-    f_int = f_buf.sum(axis=0)
+def leapfrog_ref(x, v, f_int, f_ext, inv_mass, free, dt, alpha):
+    """Reference of the leapfrog of :func:`ldem.kernels.integrate.update`: (x, v, damping
+    power [W], kinetic energy [J]) as new arrays, internal forces f_int (n_nodes, 3) [N]."""
     c1 = (1.0 - 0.5 * alpha * dt) / (1.0 + 0.5 * alpha * dt)
     c2 = dt / (1.0 + 0.5 * alpha * dt)
     v_new = (c1 * v + c2 * inv_mass[:, None] * (f_ext - f_int)) * free
     m = np.where(inv_mass > 0, 1.0 / np.where(inv_mass > 0, inv_mass, 1.0), 0.0)
     vm2 = np.sum(m[:, None] * (0.5 * (v + v_new)) ** 2)
-    return x + dt * v_new, v_new, f_int, alpha * vm2, 0.5 * vm2
+    return x + dt * v_new, v_new, alpha * vm2, 0.5 * vm2

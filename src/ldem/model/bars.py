@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ldem.kernels.bars import bar_data
 from ldem.model.lattice import Lattice
 from ldem.model.materials import DIAGONAL, NU_RANGE, BarLaw, bar_strains, calibrate
 
@@ -46,6 +47,11 @@ class BarSet:
     def empty() -> "BarSet":
         z = np.zeros(0)
         return BarSet(np.zeros((0, 2), np.int64), z, z, z, z, np.zeros(0, np.int8), np.zeros(0, np.int32), z)
+
+    def kernel_data(self) -> tuple:
+        """What the force kernel reads (ldem.kernels.bars.bar_data): (table (n_kinds, 3),
+        kind (n_bars,) uint32, rec (n_bars, 2))."""
+        return bar_data(self.L0, self.EA, self.eps_p, self.eps_u)
 
     def rupture_energy(self) -> np.ndarray:
         """Energy each bar dissipates when taken to rupture, 0.5 EA eps_p eps_u L0 [J] (eq. 6)."""

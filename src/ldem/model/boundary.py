@@ -118,6 +118,41 @@ class Ramp:
             return rate * 0.5 * (t - tr / math.pi * math.sin(math.pi * t / tr))
         return rate * (t - 0.5 * tr)
 
+    def values(self, t) -> np.ndarray:
+        """The ramp at each time of the array t [s]: the same numbers, bit for bit, as calling
+        it at each (the same operations in the same order; sin, exp and powers elementwise by
+        the math module, whose results numpy's vectorised versions do not always match)."""
+        t = np.asarray(t, dtype=np.float64)
+        out = np.zeros(t.shape)
+        T = self.duration
+        pos = t > 0.0
+        if self.kind == "linear":
+            out[pos] = t[pos] / T
+        elif self.kind == "smoothstep":
+            out[pos & (t >= T)] = 1.0
+            sel = pos & (t < T)
+            s = t[sel] / T
+            out[sel] = _elementwise(lambda v: v ** 3, s) * (10.0 - 15.0 * s + 6.0 * s * s)
+        elif self.kind == "kinetic":
+            t1, s1, w1, t2, s2, w0 = self.kinetic_phases()
+            a, b = pos & (t < t1), pos & (t >= t1) & (t < t2)
+            c = pos & ~a & ~b
+            out[a] = 0.5 * w1 * (t[a] - t1 / math.pi * _elementwise(math.sin, math.pi * t[a] / t1))
+            out[b] = s1 * _elementwise(math.exp, self.growth_rate * (t[b] - t1))
+            out[c] = s2 + w0 * (t[c] - t2)
+        else:
+            tr = min(self.rise_time, T)
+            rate = 1.0 / (T - 0.5 * tr)
+            a = pos & (t < tr)
+            b = pos & ~a
+            out[a] = rate * 0.5 * (t[a] - tr / math.pi * _elementwise(math.sin, math.pi * t[a] / tr))
+            out[b] = rate * (t[b] - 0.5 * tr)
+        return out
+
+
+def _elementwise(fn, a) -> np.ndarray:
+    return np.array([fn(v) for v in a.tolist()], dtype=np.float64)
+
 
 @dataclass(frozen=True)
 class Constraint:
@@ -137,6 +172,11 @@ class Constraint:
         """Prescribed displacement [m] at time t [s]."""
         return self.displacement * (self.ramp(t) if self.ramp is not None else 1.0)
 
+    def values(self, t) -> np.ndarray:
+        """Prescribed displacement [m] at each time of the array t [s] (as :meth:`value`)."""
+        t = np.asarray(t, dtype=np.float64)
+        return self.displacement * (self.ramp.values(t) if self.ramp is not None else np.ones(t.shape))
+
 
 @dataclass(frozen=True)
 class Force:
@@ -152,6 +192,11 @@ class Force:
     def value(self, t: float) -> float:
         """Total force [N] at time t [s]."""
         return self.force * (self.ramp(t) if self.ramp is not None else 1.0)
+
+    def values(self, t) -> np.ndarray:
+        """Total force [N] at each time of the array t [s] (as :meth:`value`)."""
+        t = np.asarray(t, dtype=np.float64)
+        return self.force * (self.ramp.values(t) if self.ramp is not None else np.ones(t.shape))
 
 
 @dataclass(frozen=True)

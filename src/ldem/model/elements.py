@@ -70,7 +70,7 @@ class OnePointData:
                             np.zeros(n, np.int8))
 
     def kernel_args(self) -> tuple:
-        """The per-type arguments of ldem.kernels.onepoint.point_forces_chunked."""
+        """The per-type arguments of ldem.kernels.onepoint.point_forces."""
         return (self.b, self.gamma, self.beta, self.affine, self.volume, self.Kq, self.cq, self.moduli,
                 self.hg_kind)
 
@@ -139,14 +139,35 @@ class HexSet:
         return bool(np.any(self.viscous))
 
     @cached_property
+    def vector(self) -> np.ndarray:
+        """(n_hex,) bool: the elements the vector kernel runs (ldem.kernels.onepoint): the
+        one-point formulation, and the incompatible-mode element on types whose vector data
+        are filled (parallelepipeds: K = K1 + G^T Kq G exactly; see :func:`hex_types`)."""
+        if not self.n_hex:
+            return np.zeros(0, bool)
+        incompatible = np.array([s.formulation == "incompatible_modes" for s in self.specs], bool)[self.spec_id]
+        return self.one_point | (incompatible & (self.point.affine[self.type_id] != 0))
+
+    @cached_property
     def matrix_group(self) -> ElementGroup:
-        """The elements of the 24 x 24 matrix kernel (incompatible_modes, selective_reduced)."""
-        return self._group(~self.one_point)
+        """The elements of the 24 x 24 matrix kernel (incompatible_modes on distorted elements,
+        selective_reduced)."""
+        return self._group(~self.vector)
+
+    @cached_property
+    def vector_group(self) -> ElementGroup:
+        """The elements of the vector kernel (:attr:`vector`)."""
+        return self._group(self.vector)
 
     @cached_property
     def point_group(self) -> ElementGroup:
-        """The elements of the one-point vector kernel."""
+        """The elements of the one-point formulation (their own hourglass energy is reported)."""
         return self._group(self.one_point)
+
+    @cached_property
+    def modes_group(self) -> ElementGroup:
+        """The incompatible-mode elements that the vector kernel runs."""
+        return self._group(self.vector & ~self.one_point)
 
     def _group(self, mask) -> ElementGroup:
         if mask.all():
@@ -275,7 +296,7 @@ def _spec_data(X, E, nu, rho, spec: ElementSpec):
     n = X.shape[0]
     if spec.formulation == "incompatible_modes":
         K, K1 = hex_stiffness_batch(X, E, nu)
-        return K, K1, OnePointData.zeros(n)
+        return K, K1, modes_point_data(X, K, K1, E, nu)
     if spec.formulation == "selective_reduced":
         K, K1 = selective_reduced_stiffness(X, E, nu)
         return K, K1, OnePointData.zeros(n)
@@ -285,6 +306,35 @@ def _spec_data(X, E, nu, rho, spec: ElementSpec):
     lam, mu = hg.lame(E, nu)
     point = OnePointData(moduli=np.column_stack([lam, mu]), **{k: d[k] for k in OnePointData.FIELDS if k != "moduli"})
     return 0.5 * (K + np.swapaxes(K, 1, 2)), K1, point
+
+
+def modes_point_data(X, K, K1, E, nu) -> OnePointData:
+    """The vector-kernel data of incompatible-mode elements X (n, 8, 3) [m] with stiffness K
+    and its one-point part K1 (n, 24, 24) [N/m]: their own K, to round-off, on parallelepipeds.
+
+    K - K1 vanishes on the linear fields (the element passes the patch test), which are the
+    null space of G = gamma (x) I3 (the Flanagan-Belytschko hourglass vectors of the mean
+    gradients), so K = K1 + G^T Kq G exactly with Kq = (G G^T)^-1 G (K - K1) G^T (G G^T)^-1
+    (12 x 12, the 24 entries of BLOCKS on a box aligned with the axes). The vector kernel takes
+    the rotation from the same gradients as the matrix kernel (mean = centre gradients on a
+    parallelepiped), so it gives today's forces to round-off. Only the affine types
+    (parallelepipeds: ldem.model.hourglass.walsh_form) get data; on the others the rotation
+    would differ (mean against centre gradients) and the matrix kernel runs them."""
+    n = X.shape[0]
+    b, V = hg.mean_gradients(X)
+    beta, affine, b, gamma = hg.walsh_form(b, hg.hourglass_vectors(X, b))
+    G = np.einsum("nxa,ij->nxiaj", gamma, np.eye(3)).reshape(n, 12, 24)
+    P = np.linalg.solve(G @ np.swapaxes(G, 1, 2), G)                 # (G G^T)^-1 G
+    Kq, kind = hg.block_form(P @ (K - K1) @ np.swapaxes(P, 1, 2))
+    Kq = 0.5 * (Kq + np.swapaxes(Kq, 1, 2))
+    lam, mu = hg.lame(E, nu)
+    point = OnePointData(b=b, volume=V, gamma=gamma, beta=beta, affine=affine, Kq=Kq, cq=np.zeros(n),
+                         moduli=np.column_stack([lam, mu]), hg_kind=kind)
+    keep = affine.astype(bool)
+    zero = OnePointData.zeros(n)
+    return OnePointData(**{k: np.where(keep.reshape((n,) + (1,) * (getattr(point, k).ndim - 1)),
+                                       getattr(point, k), getattr(zero, k)).astype(getattr(zero, k).dtype)
+                           for k in OnePointData.FIELDS})
 
 
 def hex_types(X, hexes, E_of_hex, nu_of_hex, rho_of_hex, spec_of_hex, specs, decimals: int = 8):

@@ -169,6 +169,16 @@ def asqbi_stiffness(X, E, nu) -> np.ndarray:
     return 0.5 * (Kq + np.swapaxes(Kq, 1, 2))
 
 
+def block_form(Kq) -> tuple:
+    """(Kq, hg_kind) of full hourglass stiffnesses Kq (n, 12, 12): HG_BLOCKS where the entries
+    outside BLOCKS vanish to AFFINE_TOL (a box aligned with the axes; they are set to zero),
+    else HG_FULL."""
+    Kq = np.array(Kq, dtype=np.float64)
+    off = np.abs(np.where(_BLOCK_MASK, 0.0, Kq)).max(axis=(1, 2)) <= AFFINE_TOL * np.abs(Kq).max(axis=(1, 2))
+    Kq[off] = np.where(_BLOCK_MASK, Kq[off], 0.0)
+    return Kq, np.where(off, HG_BLOCKS, HG_FULL).astype(np.int8)
+
+
 def walsh_form(b, gamma):
     """(beta (n, 7, 3) [1/m], affine (n,) int8, b, gamma): the gradients b (n, 8, 3) [1/m] as
     b_a = sum_w beta_w w_a (w the rows of WALSH), and whether the element is affine: beta's
@@ -198,10 +208,7 @@ def one_point_data(X, E, nu, rho, hourglass_type: int, qm: float) -> dict:
         Kq = fb_coefficient(b, V, E, nu, qm)[:, None, None] * np.eye(12)
         kind[:] = HG_ISOTROPIC
     elif hourglass_type == 6:
-        Kq = qm * asqbi_stiffness(X, E, nu)
-        off = np.abs(np.where(_BLOCK_MASK, 0.0, Kq)).max(axis=(1, 2)) <= AFFINE_TOL * np.abs(Kq).max(axis=(1, 2))
-        Kq[off] = np.where(_BLOCK_MASK, Kq[off], 0.0)
-        kind[:] = np.where(off, HG_BLOCKS, HG_FULL)
+        Kq, kind = block_form(qm * asqbi_stiffness(X, E, nu))
     elif hourglass_type in VISCOUS_TYPES:
         cq = viscous_coefficient(V, E, nu, rho, qm)
     return dict(b=b, volume=V, gamma=gamma, beta=beta, affine=affine, Kq=Kq, cq=cq, hg_kind=kind)

@@ -11,37 +11,40 @@ from __future__ import annotations
 import math
 import time
 
-import numba
 import numpy as np
 
 from ldem.dynamics.state import State
-from ldem.dynamics.step import Workspace, step
+from ldem.dynamics.step import Workspace, advance
+from ldem.dynamics.threads import run_threads
 from ldem.run.execute import Prepared, prepare
 
-#: Steps timed for the estimate (after one warm-up step).
-TIMED_STEPS = 20
+#: Steps timed for the estimate (after two warm-up steps).
+TIMED_STEPS = 50
 
 
 def step_cost(prep: Prepared, n_steps: int = TIMED_STEPS) -> float:
-    """Wall time of one step of the prepared model [s], measured on a copy of its initial state."""
+    """Wall time of one step of the prepared model [s], measured on a copy of its initial state
+    through the compiled driver (ldem.dynamics.step.advance, as the solver runs it)."""
     model, settings = prep.model, prep.settings
     state, work = State.initial(model), Workspace.of(model)
-    step(model, state, prep.dt, alpha=settings.damping_alpha, work=work)
+    advance(model, state, prep.dt, 2, work, alpha=settings.damping_alpha)
     t0 = time.perf_counter()
-    for _ in range(n_steps):
-        step(model, state, prep.dt, alpha=settings.damping_alpha, work=work)
+    advance(model, state, prep.dt, n_steps, work, alpha=settings.damping_alpha)
     return (time.perf_counter() - t0) / n_steps
 
 
-def check(data: dict) -> dict:
-    """The check report of the config ``data`` (InputError for a config that does not build)."""
+def check(data: dict, threads=None) -> dict:
+    """The check report of the config ``data`` (InputError for a config that does not build);
+    the step is timed on ``threads`` threads (None: ldem.dynamics.threads.default_threads, as a
+    run would)."""
     prep = prepare(data)
     m, s = prep.model, prep.settings
     names = m.material_names()
     per_material = {n: dict(bars=int(np.count_nonzero(m.bars.material_id == i)),
                             hexahedra=int(np.count_nonzero(m.hexes.material_id == i))) for i, n in enumerate(names)}
     n_steps = int(math.ceil(s.t_end / prep.dt - 1e-9)) + 1
-    cost = step_cost(prep)
+    with run_threads(m, threads) as n_threads:
+        cost = step_cost(prep)
     return dict(
         n_nodes=m.n_nodes, n_bars=m.bars.n_bars, n_hex=m.hexes.n_hex, n_tied_nodes=m.n_tied_nodes,
         materials=per_material, node_sets={k: len(v) for k, v in m.node_sets.items()},
@@ -49,5 +52,5 @@ def check(data: dict) -> dict:
         load=m.load.name if m.load is not None else None,
         time_step_s=prep.dt, critical_time_step_s=prep.dt_report.dt_critical,
         time_step_governing=prep.dt_report.governing_part, time_step_estimates_s=prep.dt_report.parts,
-        end_time_s=s.t_end, n_steps=n_steps, step_cost_s=cost, threads=numba.get_num_threads(),
+        end_time_s=s.t_end, n_steps=n_steps, step_cost_s=cost, threads=n_threads,
         estimated_run_time_s=n_steps * cost, mass_scaling=prep.scenario.mass_report)

@@ -28,6 +28,7 @@ import numba
 from ldem import __version__
 from ldem.dynamics.solver import RunResult, Watch, run
 from ldem.dynamics.state import State
+from ldem.dynamics.threads import run_threads
 from ldem.dynamics.timestep import TimeStepReport, resolve_time_step
 from ldem.errors import InputError, InstabilityError
 from ldem.io.atomic import fsync_file, write_bytes, write_json
@@ -133,6 +134,11 @@ class Checkpointer:
             return True
         return bool(self.every_s) and time.monotonic() - self._last_t >= self.every_s
 
+    def next_due_step(self) -> int | None:
+        """The step at which :meth:`due` becomes true by the step count (None: no step count):
+        the solver's compiled stretches of steps end there."""
+        return self.last_step + self.every_steps if self.every_steps else None
+
     def save(self, state: State, watch: Watch) -> None:
         """Write a checkpoint; a failed write (disk full) is logged, the run goes on."""
         stop = self.guard.requested if self.guard is not None else None
@@ -195,7 +201,8 @@ class _Session:
 
 
 def execute(prep: Prepared, out_dir, observers=(), *, resume=False, force=False, checkpoint_every_steps=None,
-            checkpoint_every_s=None, on_mismatch="error", keep_checkpoint=False, summary_extra=None) -> dict:
+            checkpoint_every_s=None, on_mismatch="error", keep_checkpoint=False, summary_extra=None,
+            threads=None) -> dict:
     """Integrate a prepared run into ``out_dir``; returns the summary (also written).
 
     observers : extra observers besides the scenario's; resume : continue from
@@ -205,16 +212,17 @@ def execute(prep: Prepared, out_dir, observers=(), *, resume=False, force=False,
     save [steps], [s of wall time] (None: only when stopped by SIGINT/SIGTERM); on_mismatch :
     ``"error"`` (InputError) or ``"restart"`` when the checkpoint or finished run in ``out_dir``
     is of another config or model (force implies "restart"); keep_checkpoint : keep the last
-    checkpoint of a finished run; summary_extra : entries added to summary.json. The run's log
-    goes to ``out_dir/run.log``. Raises InstabilityError or RunInterrupted after summary.json is
-    written.
+    checkpoint of a finished run; summary_extra : entries added to summary.json; threads :
+    Numba threads of the run (None: ldem.dynamics.threads.default_threads, one for a small
+    model; the count before is restored after). The run's log goes to ``out_dir/run.log``.
+    Raises InstabilityError or RunInterrupted after summary.json is written.
     """
     if on_mismatch not in ("error", "restart"):
         raise ValueError(f"on_mismatch = {on_mismatch!r}: must be 'error' or 'restart'")
     out = check_out_dir(out_dir, resume=resume or on_mismatch == "restart", force=force)
     out.mkdir(parents=True, exist_ok=True)
     fp = Fingerprint.of(prep.data, prep.model, prep.dt)
-    with StopGuard() as guard:
+    with StopGuard() as guard, run_threads(prep.model, threads):
         start = _start_point(out, fp, "restart" if force else on_mismatch) if resume else None
         if isinstance(start, dict):
             return start

@@ -26,11 +26,11 @@ COLUMNS = ["seed", "peak_load_kN", "max_deflection_mm", "displacement_at_peak_mm
 
 
 def run_realizations(data: dict, out_dir, seeds, progress=False, resume=False, force=False,
-                     checkpoint_every_steps=None, checkpoint_every_s=None) -> list[dict]:
+                     checkpoint_every_steps=None, checkpoint_every_s=None, threads=None) -> list[dict]:
     """Run ``data`` once per seed into ``out_dir/seed_<n>``; write realizations.csv and the
     statistics, print the table. resume : each seed folder continues from its checkpoint (a
     finished seed is not run again); force : replace earlier runs; the checkpoint options are
-    those of :func:`ldem.run.execute.execute`, for every seed."""
+    those of :func:`ldem.run.execute.execute`, for every seed, and so is threads."""
     out = check_out_dir(out_dir, resume, force)
     for seed in seeds:
         check_out_dir(out / f"seed_{seed}", resume, force, key=f"--out (seed {seed})")
@@ -40,7 +40,8 @@ def run_realizations(data: dict, out_dir, seeds, progress=False, resume=False, f
     rows, kind = [], None
     for seed, prep in zip(seeds, preps):
         s = execute(prep, out / f"seed_{seed}", resume=resume, force=force,
-                    checkpoint_every_steps=checkpoint_every_steps, checkpoint_every_s=checkpoint_every_s)
+                    checkpoint_every_steps=checkpoint_every_steps, checkpoint_every_s=checkpoint_every_s,
+                    threads=threads)
         row = {k: s.get(k) for k in COLUMNS} | {"seed": seed}
         if row["peak_load_kN"] is None:
             row["peak_load_kN"] = s["peak_load_N"] / 1e3

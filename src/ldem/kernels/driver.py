@@ -1,0 +1,101 @@
+"""The compiled step driver: many explicit steps in one Numba call (ldem.dynamics.step).
+
+Each step is one parallel region: chunk c (ldem.kernels.owned) fills its ghost rows, computes
+the forces of its bars and hexahedra at x(t_n) into the rows of its own nodes, subtracts its
+nodal force loads, and updates its nodes and constrained DOFs
+(ldem.kernels.integrate.update_chunk). The positions and velocities alternate between two
+buffers (a chunk reads the old positions of the halo nodes that another chunk updates in the
+same region); the serial part after the region sums the energy terms in a fixed order,
+accumulates the works and follows the peak load. These are the calls of
+ldem.dynamics.step.step, in the same order, so that the driver and the step agree bit for bit.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from ldem.kernels.bars import bar_chunk
+from ldem.kernels.constraints import constraint_sums
+from ldem.kernels.hex8 import hex_chunk
+from ldem.kernels.integrate import load_work_sum, subtract_loads, update_chunk
+from ldem.kernels.onepoint import point_chunk
+from ldem.kernels.owned import fill_ghosts
+
+
+@nb.njit(cache=True)
+def step_energies(parts, c_group, c_out, reaction, load_work, dt, alpha, loaded, viscous):
+    """(kinetic energy at t_n [J], external work, damping work, hourglass damping work of the
+    step [J]) from the chunks' energy terms parts (n_chunks, 2) and the constrained DOFs'
+    c_out (n_c, 4); sets reaction (n_groups,) [N]. load_work : power of the nodal force loads
+    at the mean velocity [W] (counted when ``loaded``); viscous : viscous hourglass forces."""
+    mv2 = 0.0
+    hg = 0.0
+    for c in range(parts.shape[0]):
+        mv2 += parts[c, 0]
+        hg += parts[c, 1]
+    work, dke, dpow = constraint_sums(c_group, c_out, reaction)
+    c_work = work
+    if loaded:
+        c_work += dt * load_work
+    damping = (alpha * mv2 + dpow) * dt
+    hourglass = dt * hg if viscous else 0.0
+    return 0.5 * mv2 + dke, c_work, damping, hourglass
+
+
+@nb.njit(cache=True, parallel=True)
+def advance_steps(first, n, dt, alpha, xa, xb, va, vb, bufs, nodes, ghosts, bars, mhex, phex, cons, loads, reaction,
+                  group_u, f_vals, loaded, measure, acc):
+    """Take n steps from step ``first`` on the extended node arrays (ldem.kernels.owned): xa,
+    va (n_rows, 3) hold x(t_first) [m], v(t_first - dt/2) [m/s]; returns 0 when the result is
+    in (xa, va), 1 when it is in (xb, vb).
+
+    bufs = (f, f_hg), nodes, ghosts, cons, loads : as ldem.kernels.integrate.update_chunk;
+    bars = (ab, table, rec, hist, brk, lo, law) (ldem.kernels.bars.bar_forces); mhex = (X, nodes, lo,
+    type, K, dNdX) (ldem.kernels.hex8.hex_forces, X extended); phex = (nodes, lo, type, b,
+    gamma, beta, affine, volume, Kq, cq, moduli, hg_kind) (ldem.kernels.onepoint.point_forces);
+    reaction (n_groups,) [N]; group_u (n, n_groups) prescribed displacements at the end of each
+    step [m]; f_vals (n, n_forces) each node's share of each force load at the start of each
+    step [N]; loaded : the model has force loads; measure = (group, factor, values): the load
+    of a step is factor x the reaction of constraint ``group``, or (group -1) factor x
+    values[k] (n,); acc (5,) [work_external, work_damping, work_hourglass_damping, peak load,
+    time of the peak] added to / updated.
+    """
+    f, f_hg = bufs
+    ab, table, rec, hist, brk, bar_lo, law = bars
+    X, m_nodes, m_lo, m_type, K, dNdX = mhex
+    p_nodes, p_lo, p_type, pb, pgamma, pbeta, paffine, pvolume, pKq, pcq, pmoduli, pkind = phex
+    fd_node, fd_comp, fd_force, fd_ids, fd_lo, fd_last, fd_w = loads
+    ghost_node, ghost_lo, n_nodes = ghosts
+    c_group, c_out = cons[3], cons[8]
+    group, factor, values = measure
+    n_chunks = nodes[1].shape[0] - 1
+    parts = np.zeros((n_chunks, 2))
+    viscous = f_hg.shape[0] > 0
+    xi, xo, vi, vo = xa, xb, va, vb
+    for k in range(n):
+        step = first + k
+        gu = group_u[k]
+        fv = f_vals[k]
+        for c in nb.prange(n_chunks):
+            fill_ghosts(xi, ghost_node, ghost_lo, n_nodes, c)
+            if viscous:
+                fill_ghosts(vi, ghost_node, ghost_lo, n_nodes, c)
+            bar_chunk(xi, ab, table, rec, hist, brk, bar_lo, step, law, c, f)
+            hex_chunk(xi, X, m_nodes, m_lo, m_type, K, dNdX, c, f)
+            point_chunk(xi, vi, p_nodes, p_lo, p_type, pb, pgamma, pbeta, paffine, pvolume, pKq, pcq, pmoduli, pkind,
+                        c, f, f_hg)
+            subtract_loads(f, fd_node, fd_comp, fd_force, fd_ids, fd_last, fd_lo[c], fd_lo[c + 1], fv)
+            update_chunk(c, xi, xo, vi, vo, bufs, nodes, ghosts, cons, loads, fv, gu, dt, alpha, False, parts)
+        kinetic, c_work, damping, hourglass = step_energies(parts, c_group, c_out, reaction,
+                                                            load_work_sum(fd_last, fd_w), dt, alpha, loaded, viscous)
+        acc[0] += c_work
+        acc[1] += damping
+        acc[2] += hourglass
+        load = factor * (reaction[group] if group >= 0 else values[k])
+        if load > acc[3]:
+            acc[3] = load
+            acc[4] = (step + 1) * dt - dt
+        xi, xo = xo, xi
+        vi, vo = vo, vi
+    return n % 2
