@@ -45,6 +45,7 @@ def paths(data, prefix=()):
 def mutate(data, actions):
     data = copy.deepcopy(data)
     for kind, pick, value in actions:
+        value = copy.deepcopy(value)   # a fresh copy: a list put in twice and then changed in place would nest in itself
         ps = paths(data)
         if not ps:
             break
