@@ -1,6 +1,7 @@
 """The small tension prism the CLI, bad-input and export tests build: a lattice of 4 x 2 x 2
 modules of XPS, the left end held, the right end pulled. ``tension_toml(**changes)`` gives its
-TOML text with any slot changed (values as TOML text; *_extra slots add lines to a table)."""
+TOML text with any slot changed (values as TOML text; *_extra slots add lines to a table, tables_extra whole tables at the
+end)."""
 
 from __future__ import annotations
 
@@ -31,10 +32,11 @@ rise_time = {rise_time}
 [solver]
 t_end = {t_end}
 {solver_extra}
+{tables_extra}
 """
 DEFAULTS = dict(title="tension, 4 x 2 x 2 modules", material_extra="", shape="[4, 2, 2]", spacing="1e-3",
                 lattice_extra="", displacement="1e-4", duration="1e-4", rise_time="0.0", t_end="1e-4",
-                solver_extra="")
+                solver_extra="", tables_extra="")
 
 
 def tension_toml(**changes) -> str:

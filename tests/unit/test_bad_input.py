@@ -14,6 +14,14 @@ def config(tmp_path, **changes):
     return write_tension(tmp_path, **changes)
 
 
+RIGID = """
+[[rigid_bodies]]
+name = "roller"
+shape = "{shape}"
+{size}
+position = [0.002, 0.003]
+node_set = "{node_set}"
+"""
 CONFIG_CASES = [
     (dict(displacement="nan"), "loads[0].displacement = nan m"),
     (dict(displacement="inf"), "loads[0].displacement = inf m"),
@@ -31,6 +39,13 @@ CONFIG_CASES = [
     (dict(solver_extra="energy_tolerance = inf"), "solver.energy_tolerance = inf"),
     (dict(lattice_extra="fracture_area = -0.1"), "lattice.fracture_area = -0.1"),
     (dict(lattice_extra='voids = [{ box_min = [-1.0, -1.0, -1.0], box_max = [1.0, 1.0, 1.0] }]'), "lattice.voids"),
+    (dict(tables_extra=RIGID.format(shape="cylinder", size="", node_set="right")), "rigid_bodies[0]"),
+    (dict(tables_extra=RIGID.format(shape="pad", size="width = 0.004\nedge_radius = 0.003", node_set="right")),
+     "edge_radius = 0.003 m: must be <= width / 2 = 0.002 m"),
+    (dict(tables_extra=RIGID.format(shape="cylinder", size="radius = 0.01", node_set="top")),
+     "rigid_bodies[0].node_set = 'top'"),
+    (dict(tables_extra=RIGID.format(shape="cylinder", size="radius = -0.01", node_set="right")),
+     "rigid_bodies[0].radius = -0.01 m"),
 ]
 
 

@@ -173,6 +173,45 @@ class LoadCfg(Strict):
         return self
 
 
+class RigidBodyCfg(Strict):
+    """A rigid body along z in penalty contact with a node set (docs/contact.md)."""
+
+    name: str = fld(..., "", "name of the body (output.load may name it: the load is its force on the model)")
+    shape: Literal["cylinder", "pad"] = fld(..., "", "a cylinder, or a flat pad with rounded edges")
+    radius: float | None = fld(None, "m", "cylinder: its radius", gt=0)
+    width: float | None = fld(None, "m", "pad: width of its face, rounded edges included", gt=0)
+    edge_radius: float | None = fld(None, "m", "pad: radius of its rounded edges (at most width / 2)", gt=0)
+    position: tuple[float, float] = fld(..., "m", "(x, y) of the cylinder's axis, or of the pad's centre (its "
+                                        "faces lie edge_radius from it)")
+    angle: float = fld(0.0, "rad", "pad: direction of its face in the xy-plane (0: along x)")
+    node_set: str = fld(..., "", "node set the body can touch")
+    component: Literal["x", "y"] = fld("y", "", "direction of the prescribed displacement")
+    displacement: float = fld(0.0, "m", "prescribed displacement of the body reached at `duration` (0: fixed)")
+    ramp: RampKind = fld("smooth_linear", "", "time history of the displacement (as for [[loads]])")
+    duration: float | None = fld(None, "s", "time at which the ramp reaches the displacement", gt=0)
+    rise_time: float = fld(0.0, "s", "smooth_linear: duration of the half-cosine rise of the rate", ge=0)
+    rotation: Literal["fixed", "free"] = fld("fixed", "", "about its axis: fixed, or free (the angle at which "
+                                             "the contact forces have no moment)")
+    penalty: Literal["auto"] | PositiveFloat = fld("auto", "N/m", "penalty stiffness per node, or auto: "
+                                                   "penalty_factor x the node's own stiffness")
+    penalty_factor: float = fld(0.2, "-", "auto: fraction of the largest eigenvalue of each node's stiffness "
+                                "block (0.2 keeps the time step)", gt=0)
+    friction: float = fld(0.0, "-", "Coulomb friction coefficient mu (0: frictionless)", ge=0)
+
+    @model_validator(mode="after")
+    def _shape_and_motion(self):
+        if self.shape == "cylinder" and (self.radius is None or self.width is not None
+                                         or self.edge_radius is not None):
+            raise ValueError("a cylinder needs radius [m] (and no width or edge_radius)")
+        if self.shape == "pad" and (self.width is None or self.edge_radius is None or self.radius is not None):
+            raise ValueError("a pad needs width and edge_radius [m] (and no radius)")
+        if self.shape == "pad" and self.edge_radius > 0.5 * self.width:
+            raise ValueError(f"edge_radius = {self.edge_radius} m: must be <= width / 2 = {0.5 * self.width:g} m")
+        if self.displacement != 0 and self.duration is None:
+            raise ValueError("a displacement needs duration [s]")
+        return self
+
+
 class GaugeCfg(Strict):
     name: str = fld(..., "", "history column of the gauge")
     node_set: str = fld(..., "", "node set averaged")
@@ -183,8 +222,8 @@ class GaugeCfg(Strict):
 # --- solver and output (one schema for every kind of config) -------------------------------
 
 class OutputCfg(Strict):
-    load: str | None = fld(None, "", "the load whose reaction (or force) is the history's load_N "
-                           "(default: the first)")
+    load: str | None = fld(None, "", "the load (or rigid body) whose reaction (or force) is the history's "
+                           "load_N (default: the first load, else the first moving rigid body)")
     load_scale: float = fld(1.0, "-", "factor of the load in outputs (e.g. a slice reported for the full width)")
     load_sign: float = fld(1.0, "-", "-1 reports a compressive load as positive")
     interval: int = fld(100, "steps", "steps between history rows", ge=1)
@@ -230,6 +269,7 @@ class ConfigFile(Strict):
     node_sets: dict[str, BoxCfg] = fld({}, "", "boxes of node positions, by name")
     supports: list[SupportCfg] = fld([], "", "fixed DOFs")
     loads: list[LoadCfg] = fld([], "", "prescribed displacements and nodal forces")
+    rigid_bodies: list[RigidBodyCfg] = fld([], "", "rigid cylinders and pads in penalty contact")
     output: OutputCfg = fld(OutputCfg(), "", "history rows, the load, gauges, figures")
     solver: SolverCfg = fld(SolverCfg(), "", "time integration")
     scenario: dict | None = fld(None, "", "a scenario builder's table (its type selects the builder)")
@@ -334,12 +374,18 @@ def reference_problems(cfg: ConfigFile) -> list[str]:
     sets = set(cfg.node_sets)
     for key, name in ([(f"supports[{i}].node_set", s.node_set) for i, s in enumerate(cfg.supports)]
                       + [(f"loads[{i}].node_set", s.node_set) for i, s in enumerate(cfg.loads)]
+                      + [(f"rigid_bodies[{i}].node_set", s.node_set) for i, s in enumerate(cfg.rigid_bodies)]
                       + [(f"output.gauges[{i}].node_set", s.node_set) for i, s in enumerate(cfg.output.gauges)]):
         if name not in sets:
             problems.append(f"{key} = {name!r}: not a node set of [node_sets] (defined: {sorted(sets)})")
     load_names = [load.name for load in cfg.loads]
+    for i, body in enumerate(cfg.rigid_bodies):
+        if body.name in load_names:
+            problems.append(f"rigid_bodies[{i}].name = {body.name!r}: already the name of a load or rigid body")
+        load_names.append(body.name)
     if cfg.output.load is not None and cfg.output.load not in load_names:
-        problems.append(f"output.load = {cfg.output.load!r}: not the name of a [[loads]] entry ({load_names})")
+        problems.append(f"output.load = {cfg.output.load!r}: not the name of a [[loads]] or [[rigid_bodies]] "
+                        f"entry ({load_names})")
     return problems
 
 

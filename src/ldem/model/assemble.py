@@ -3,7 +3,8 @@
 :func:`assemble` takes the parts (materials, a lattice block, a hex mesh), the tie that merges
 their coincident nodes (the paper's CPINTF, Section 3) and the boundary conditions on named
 node sets, and returns a frozen :class:`Model`: shared nodes with lumped masses, lattice bars,
-hexahedra with their element data, node sets as ids, constraints, nodal forces and gauges.
+hexahedra with their element data, node sets as ids, constraints, nodal forces, gauges and the
+rigid bodies in contact with it (their nodes and penalties resolved).
 Every route to a Model (generic configs, the scenario builders, the verification cases) goes
 through it.
 """
@@ -17,6 +18,7 @@ import numpy as np
 from ldem.errors import InputError
 from ldem.model.bars import BarSet
 from ldem.model.boundary import BoundaryConditions, Box, Constraint, Force, LoadMeasure
+from ldem.model.contact import Contact, contact_problems, resolve_contacts
 from ldem.model.elements import HexSet, hex_set
 from ldem.model.mesh import HexMesh, lumped_masses
 from ldem.model.tie import Tie, check_tie, merge_coincident
@@ -55,7 +57,7 @@ class Model:
     materials : the materials that the material_id arrays index; bars, hexes : the elements;
     node_sets : {name: node ids (int64)}; constraints, forces, gauges : conditions on named
     node sets; load : what the history calls "the load"; n_tied_nodes : lattice nodes merged
-    with mesh nodes.
+    with mesh nodes; contacts : the rigid bodies touching the model (ldem.model.contact.Contact).
     """
 
     X: np.ndarray
@@ -69,6 +71,7 @@ class Model:
     gauges: tuple = ()
     load: LoadMeasure | None = None
     n_tied_nodes: int = 0
+    contacts: tuple = ()
 
     @property
     def n_nodes(self) -> int:
@@ -91,6 +94,21 @@ class Model:
                 return f
         raise KeyError(name)
 
+    def contact(self, name: str) -> Contact:
+        """The rigid body called ``name``, resolved (KeyError if none)."""
+        for c in self.contacts:
+            if c.name == name:
+                return c
+        raise KeyError(name)
+
+    def motion(self, name: str):
+        """The constraint or rigid body called ``name``: what has a prescribed displacement
+        ``value(t)`` [m] (KeyError if none)."""
+        for c in self.constraints:
+            if c.name == name:
+                return c
+        return self.contact(name).body
+
     def with_reference_positions(self, X) -> "Model":
         """A new Model whose stress-free reference positions are X (n_nodes, 3) [m] (e.g. with an
         initial imperfection): bar rest lengths and element data are those of X; masses, node
@@ -102,11 +120,14 @@ class Model:
         return replace(self, X=X, bars=bars, hexes=hexes)
 
     def with_ramp(self, name: str, ramp) -> "Model":
-        """A new Model whose constraint or force ``name`` follows ``ramp``."""
-        if not any(c.name == name for c in (*self.constraints, *self.forces)):
+        """A new Model whose constraint, force or rigid body ``name`` follows ``ramp``."""
+        if not any(c.name == name for c in (*self.constraints, *self.forces, *self.contacts)):
             raise KeyError(name)
+        contacts = tuple(replace(c, body=replace(c.body, motion=replace(c.body.motion, ramp=ramp)))
+                         if c.name == name else c for c in self.contacts)
         return replace(self, constraints=tuple(replace(c, ramp=ramp) if c.name == name else c for c in self.constraints),
-                       forces=tuple(replace(f, ramp=ramp) if f.name == name else f for f in self.forces))
+                       forces=tuple(replace(f, ramp=ramp) if f.name == name else f for f in self.forces),
+                       contacts=contacts)
 
 
 def assemble(parts: Parts, tie: Tie = Tie(), bcs: BoundaryConditions = BoundaryConditions({})) -> Model:
@@ -115,7 +136,8 @@ def assemble(parts: Parts, tie: Tie = Tie(), bcs: BoundaryConditions = BoundaryC
 
     Raises InputError for a tie that leaves a required lattice node unmatched, an empty node
     set, a condition on an unknown node set, or a DOF held by a prescribed displacement and by
-    another condition.
+    another condition. The rigid bodies' "auto" penalties come from the stiffness of the
+    assembled elements (ldem.model.contact.auto_penalty).
     """
     mats = tuple(parts.materials)
     lat = parts.lattice if parts.lattice is not None else LatticePart.empty()
@@ -137,9 +159,18 @@ def assemble(parts: Parts, tie: Tie = Tie(), bcs: BoundaryConditions = BoundaryC
         check_tie(lat.X, mesh.X, tie)
     node_sets = resolve_node_sets(bcs.node_sets, X)
     _check_conditions(bcs, node_sets)
+    contacts = resolve_contacts(bcs.contacts, node_sets, X, lat.bars, hexes, _free(bcs.constraints, node_sets, len(X)))
     return Model(X=X, mass=mass, materials=mats, bars=lat.bars, hexes=hexes, node_sets=node_sets,
                  constraints=tuple(bcs.constraints), forces=tuple(bcs.forces), gauges=tuple(bcs.gauges),
-                 load=bcs.load, n_tied_nodes=n_tied)
+                 load=bcs.load, n_tied_nodes=n_tied, contacts=contacts)
+
+
+def _free(constraints, node_sets: dict, n_nodes: int) -> np.ndarray:
+    """(n_nodes, 3) bool: the DOFs that no constraint holds."""
+    free = np.ones((n_nodes, 3), bool)
+    for c in constraints:
+        free[np.ix_(node_sets[c.node_set], list(c.components))] = False
+    return free
 
 
 def resolve_node_sets(selectors: dict, X) -> dict:
@@ -159,10 +190,20 @@ def _check_conditions(bcs: BoundaryConditions, node_sets: dict) -> None:
                 for kind, items in (("constraint", bcs.constraints), ("force", bcs.forces), ("gauge", bcs.gauges))
                 for c in items if c.node_set not in node_sets]
     names = [c.name for c in (*bcs.constraints, *bcs.forces)]
+    problems += contact_problems(bcs.contacts, node_sets, names)
+    names += [b.name for b in bcs.contacts]
     if bcs.load is not None and bcs.load.name not in names:
-        problems.append(f"load = {bcs.load.name!r}: not the name of a constraint or force ({names})")
+        problems.append(f"load = {bcs.load.name!r}: not the name of a constraint, force or rigid body ({names})")
     if problems:
         raise InputError(problems)
+    moving = [c for c in bcs.constraints if c.displacement != 0]
+    for b in bcs.contacts:
+        for c in moving:
+            both = np.intersect1d(node_sets[b.node_set], node_sets[c.node_set])
+            problems += [f"rigid body {b.name!r}: node {i} of its node set {b.node_set!r} has a prescribed "
+                         f"displacement ({c.name!r}): contact cannot move it" for i in both[:10]]
+    if problems:
+        raise InputError(problems[:10])
     held = [(c, 3 * node_sets[c.node_set][:, None] + np.asarray(c.components)[None, :]) for c in bcs.constraints]
     pushed = [(f, 3 * node_sets[f.node_set] + f.component) for f in bcs.forces]
     for i, (a, dofs_a) in enumerate(held):

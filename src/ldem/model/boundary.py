@@ -170,12 +170,22 @@ class Constraint:
 
     def value(self, t: float) -> float:
         """Prescribed displacement [m] at time t [s]."""
-        return self.displacement * (self.ramp(t) if self.ramp is not None else 1.0)
+        return ramped(self.displacement, self.ramp, t)
 
     def values(self, t) -> np.ndarray:
         """Prescribed displacement [m] at each time of the array t [s] (as :meth:`value`)."""
-        t = np.asarray(t, dtype=np.float64)
-        return self.displacement * (self.ramp.values(t) if self.ramp is not None else np.ones(t.shape))
+        return ramped_values(self.displacement, self.ramp, t)
+
+
+def ramped(amplitude: float, ramp, t: float) -> float:
+    """amplitude x ramp(t) at time t [s] (the amplitude itself without a ramp)."""
+    return amplitude * (ramp(t) if ramp is not None else 1.0)
+
+
+def ramped_values(amplitude: float, ramp, t) -> np.ndarray:
+    """amplitude x ramp at each time of the array t [s] (as :func:`ramped`, bit for bit)."""
+    t = np.asarray(t, dtype=np.float64)
+    return amplitude * (ramp.values(t) if ramp is not None else np.ones(t.shape))
 
 
 @dataclass(frozen=True)
@@ -191,12 +201,11 @@ class Force:
 
     def value(self, t: float) -> float:
         """Total force [N] at time t [s]."""
-        return self.force * (self.ramp(t) if self.ramp is not None else 1.0)
+        return ramped(self.force, self.ramp, t)
 
     def values(self, t) -> np.ndarray:
         """Total force [N] at each time of the array t [s] (as :meth:`value`)."""
-        t = np.asarray(t, dtype=np.float64)
-        return self.force * (self.ramp.values(t) if self.ramp is not None else np.ones(t.shape))
+        return ramped_values(self.force, self.ramp, t)
 
 
 @dataclass(frozen=True)
@@ -211,9 +220,10 @@ class Gauge:
 
 @dataclass(frozen=True)
 class LoadMeasure:
-    """What the history calls "the load": the reaction of the constraint ``name`` or the applied
-    total of the force ``name``, along ``component``, times ``scale`` (e.g. a slice reported for
-    the full width) and ``sign`` (to make it positive)."""
+    """What the history calls "the load": the reaction of the constraint ``name``, the applied
+    total of the force ``name`` or the force of the rigid body ``name`` on the structure
+    (ldem.model.contact), along ``component``, times ``scale`` (e.g. a slice reported for the
+    full width) and ``sign`` (to make it positive)."""
 
     name: str
     component: int = 0
@@ -223,10 +233,12 @@ class LoadMeasure:
 
 @dataclass(frozen=True)
 class BoundaryConditions:
-    """Node sets (name -> Box or node ids) and the conditions on them, before assembly."""
+    """Node sets (name -> Box or node ids) and the conditions on them, before assembly
+    (contacts: the rigid bodies of ldem.model.contact)."""
 
     node_sets: dict
     constraints: tuple = ()
     forces: tuple = ()
     gauges: tuple = ()
     load: LoadMeasure | None = None
+    contacts: tuple = ()

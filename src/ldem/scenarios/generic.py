@@ -1,5 +1,5 @@
 """A generic config -> its Model: materials, a lattice block, hex blocks, the tie, node sets,
-supports, loads and gauges (docs/config.md, "Generic model")."""
+supports, loads, rigid bodies in contact and gauges (docs/config.md, "Generic model")."""
 
 from __future__ import annotations
 
@@ -15,8 +15,9 @@ from ldem.dynamics.timestep import DT_SAFETY
 from ldem.errors import InputError
 from ldem.io.config import ConfigFile, ElementCfg, MaterialCfg, reference_problems, validate
 from ldem.io.vtk import VtkSeries
-from ldem.model import (AXES, BarLaw, BoundaryConditions, Box, Constraint, ElementSpec, Force, Gauge, LatticePart,
-                        LoadMeasure, Material, Parts, Ramp, Tie, assemble, cubic_lattice, lattice_bars, preset)
+from ldem.model import (AXES, BarLaw, BoundaryConditions, Box, Constraint, Cylinder, ElementSpec, Force, Gauge,
+                        LatticePart, LoadMeasure, Material, Pad, Parts, Penalty, Ramp, RigidBody, RigidMotion, Tie,
+                        assemble, cubic_lattice, lattice_bars, preset)
 from ldem.model.bars import field_seed
 from ldem.model.mesh import graded_count, graded_lines, join_lines, merge_meshes, structured_hex_mesh
 from ldem.model.randomfield import RandomField
@@ -186,8 +187,18 @@ def _box(b) -> Box:
     return Box(tuple(b.box_min), tuple(b.box_max))
 
 
+def rigid_body(b) -> RigidBody:
+    """The RigidBody of a validated [[rigid_bodies]] table."""
+    shape = Cylinder(b.radius) if b.shape == "cylinder" else Pad(b.width, b.edge_radius)
+    ramp = Ramp(b.ramp, b.duration, b.rise_time) if b.duration is not None else None
+    motion = RigidMotion(AXES[b.component], b.displacement, ramp, b.rotation)
+    penalty = Penalty(None if b.penalty == "auto" else b.penalty, b.penalty_factor, b.friction)
+    return RigidBody(b.name, shape, tuple(b.position), b.node_set, motion, penalty, b.angle)
+
+
 def boundary_conditions(cfg: ConfigFile) -> BoundaryConditions:
-    """Node sets, supports, loads (displacements and forces), gauges and the load measure."""
+    """Node sets, supports, loads (displacements and forces), rigid bodies, gauges and the load
+    measure."""
     cons = [Constraint(f"support{i}_{s.node_set}", s.node_set, tuple(AXES[c] for c in s.components))
             for i, s in enumerate(cfg.supports)]
     forces = []
@@ -199,11 +210,12 @@ def boundary_conditions(cfg: ConfigFile) -> BoundaryConditions:
             cons.append(Constraint(load.name, load.node_set, (AXES[load.component],), load.displacement, ramp))
     out = cfg.output
     gauges = tuple(Gauge(g.name, g.node_set, AXES[g.component], g.sign) for g in out.gauges)
-    name = out.load if out.load is not None else (cfg.loads[0].name if cfg.loads else None)
-    comp = next((AXES[load.component] for load in cfg.loads if load.name == name), 0)
+    moving = [b.name for b in cfg.rigid_bodies if b.displacement != 0]
+    name = out.load if out.load is not None else (cfg.loads[0].name if cfg.loads else (moving or [None])[0])
+    comp = next((AXES[d.component] for d in (*cfg.loads, *cfg.rigid_bodies) if d.name == name), 0)
     measure = LoadMeasure(name, comp, out.load_scale, out.load_sign) if name is not None else None
     return BoundaryConditions({k: _box(b) for k, b in cfg.node_sets.items()}, tuple(cons), tuple(forces),
-                              gauges, measure)
+                              gauges, measure, tuple(rigid_body(b) for b in cfg.rigid_bodies))
 
 
 def build_model(cfg: ConfigFile):

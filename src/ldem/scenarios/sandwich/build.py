@@ -9,7 +9,10 @@ Three-point bending: load at mid-span by a flat pad on the top skin (the beam's 
 there by symmetry), supports at both ends (vertical), one also horizontal. Four-point bending
 (ASTM D7249 standard configuration, loads at the quarter points of the span): half model with
 symmetry at mid-span, load on a line of the top skin (a line lets the beam rotate at the load,
-where a flat pad would clamp it). docs/sandwich.md explains every default.
+where a flat pad would clamp it). Instead of the bonded zone, the load may come through a rigid
+cylinder or pad, and the supports may be rigid cylinders, in penalty contact
+(scenario.loading.device, support_device; ldem.model.contact). docs/sandwich.md explains every
+default.
 """
 
 from __future__ import annotations
@@ -28,9 +31,11 @@ from ldem.dynamics.timestep import DT_SAFETY
 from ldem.errors import InputError
 from ldem.io.config import OutputCfg, SolverCfg, validate
 from ldem.io.vtk import VtkSeries
-from ldem.model import (BarLaw, BoundaryConditions, Box, Constraint, Gauge, HexMesh, LatticePart,
-                        LoadMeasure, Model, Parts, Ramp, Tie, assemble, cubic_lattice, lattice_bars)
+from ldem.model import (BarLaw, BoundaryConditions, Box, Constraint, Cylinder, Gauge, HexMesh, LatticePart,
+                        LoadMeasure, Model, Pad, Parts, Penalty, Ramp, RigidBody, RigidMotion, Tie, assemble,
+                        cubic_lattice, lattice_bars)
 from ldem.model.bars import field_seed
+from ldem.model.contact import seated
 from ldem.model.mesh import join_lines, structured_hex_mesh, uniform_lines
 from ldem.model.randomfield import RandomField
 from ldem.model.size import check_size, lattice_counts
@@ -208,30 +213,69 @@ def tie_of(p: SandwichParams) -> Tie:
     return Tie(1e-3 * L, tuple(faces))
 
 
-def boundary_conditions(p: SandwichParams) -> BoundaryConditions:
-    """Supports, the load, symmetry, the through-thickness condition and the gauge."""
+def devices(p: SandwichParams, bonded: bool = False) -> tuple[tuple, tuple]:
+    """(the rigid bodies, the supports' constraints): a loading cylinder or pad over the load
+    (its centre where it touches the flat top face), support cylinders under the supports;
+    none of them with ``bonded`` or the default devices (the bonded zone, node lines)."""
+    ld = p.loading
+    g = p.geometry
+    top = p.y_skin_top + g.skin_thickness
+    penalty = Penalty(None, ld.penalty_factor, ld.device_friction)
+    bodies = []
+    if not bonded and ld.device != "bonded":
+        shape = Cylinder(ld.device_radius) if ld.device == "cylinder" else Pad(ld.device_width, ld.device_edge_radius)
+        # its ramp is set once the mass-scaled first frequency is known (build)
+        motion = RigidMotion(1, -ld.max_displacement, None, p.device_rotation)
+        bodies.append(RigidBody("load", shape, (p.load_x, top + shape.edge_radius), "load", motion, penalty))
+    supports = [("support_left", p.support_x)] + ([] if p.half_model else
+                                                  [("support_right", g.length - p.support_x)])
+    if not bonded and ld.support_device == "cylinder":
+        frictionless = Penalty(None, ld.penalty_factor, 0.0)
+        bodies += [RigidBody(name, Cylinder(ld.support_radius), (x, -ld.support_radius), name, RigidMotion(1),
+                             frictionless) for name, x in supports]
+        # the supports hold no horizontal DOF: in three-point bending ux = 0 at mid-span's bottom
+        # (zero by symmetry of the elastic panel); in four-point the symmetry plane holds it
+        cons = [] if p.half_model else [Constraint("pin_x", "mid_bottom", (0,))]
+    elif p.half_model:
+        cons = [Constraint("support_left", "support_left", (1,))]
+    else:
+        cons = [Constraint("support_left", "support_left", (0, 1)), Constraint("support_right", "support_right", (1,))]
+    return tuple(bodies), tuple(cons)
+
+
+def boundary_conditions(p: SandwichParams, bonded: bool = False) -> BoundaryConditions:
+    """Supports, the load, symmetry, the through-thickness condition and the gauge; with
+    ``bonded`` the bonded zone and node lines whatever scenario.loading.device and
+    support_device say (the linear buckling analysis)."""
     L = p.lattice.module_size
     tol = 1e-3 * L
     top = p.y_skin_top + p.geometry.skin_thickness
-    hw = 0.5 * p.loading.support_width
+    ld = p.loading
     amp = p.imperfection.amplitude
+    bodies, cons = devices(p, bonded)
+    cylinders = ld.support_device == "cylinder" and not bonded
+    hw = ld.support_radius if cylinders else 0.5 * ld.support_width
     sets = dict(support_left=Box((p.support_x - hw, 0, None), (p.support_x + hw, 0, None), tol))
-    cons = []
+    cons = list(cons)
     if p.half_model:
         sets["symmetry"] = Box((p.mid_x, None, None), (p.mid_x, None, None), tol)
-        cons += [Constraint("support_left", "support_left", (1,)), Constraint("symmetry", "symmetry", (0,))]
+        cons.append(Constraint("symmetry", "symmetry", (0,)))
     else:
         xr = p.geometry.length - p.support_x
         sets["support_right"] = Box((xr - hw, 0, None), (xr + hw, 0, None), tol)
-        cons += [Constraint("support_left", "support_left", (0, 1)),
-                 Constraint("support_right", "support_right", (1,))]
-    hz = p.half_zone
+    if bonded or ld.device == "bonded":
+        hz = p.bonded_half_zone
+    elif ld.device == "pad":
+        hz = 0.5 * ld.device_width + ld.device_edge_radius   # a margin: the skin slides under it as it bends
+    else:
+        hz = ld.device_radius
     # the imperfection moves the top face by up to its amplitude
     sets["load"] = Box((p.load_x - hz, top - 2 * amp, None), (p.load_x + hz, top + 2 * amp, None), tol)
     x0, _, x1, _ = p.lattice_box
     sets["top_skin"] = Box((x0, top - 2 * amp, 0.0), (x1, top + 2 * amp, 0.0), tol)
-    # its ramp is set once the mass-scaled first frequency is known (build)
-    cons.append(Constraint("load", "load", (1,), -p.loading.max_displacement))
+    if bonded or ld.device == "bonded":
+        # its ramp is set once the mass-scaled first frequency is known (build)
+        cons.append(Constraint("load", "load", (1,), -ld.max_displacement))
     if p.geometry.slice == "plane_strain":
         sets["all"] = Box()
         cons.append(Constraint("plane_strain", "all", (2,)))
@@ -245,7 +289,13 @@ def boundary_conditions(p: SandwichParams) -> BoundaryConditions:
     sets["mid_bottom"] = Box((p.mid_x, 0, None), (p.mid_x, 0, None), tol)
     gauges = (Gauge("mid_span_deflection_m", "mid_bottom", 1, -1.0),)
     scale = p.geometry.width / L * (2.0 if p.half_model else 1.0)
-    return BoundaryConditions(sets, tuple(cons), (), gauges, LoadMeasure("load", 1, scale, -1.0))
+    return BoundaryConditions(sets, tuple(cons), (), gauges, LoadMeasure("load", 1, scale, -1.0), bodies)
+
+
+def seat_devices(model: Model) -> Model:
+    """The model with each rigid body moved along its motion's component until it touches the
+    nearest of its nodes (an imperfect top skin is not flat)."""
+    return replace(model, contacts=tuple(seated(c, model.X) for c in model.contacts))
 
 
 def load_ramp(p: SandwichParams, omega: float) -> Ramp:
@@ -315,10 +365,15 @@ def build(p: SandwichParams, solver: SolverCfg = SolverCfg(), output: OutputCfg 
     mats = materials_of(p)
     lattice = lattice_part(p, mats) if p.lattice.enabled else None
     lattice, mesh = imperfect(p, lattice, panel_mesh(p, mats))
-    model = assemble(Parts(mats, lattice, mesh), tie_of(p), boundary_conditions(p))
+    parts = Parts(mats, lattice, mesh)
+    model = assemble(parts, tie_of(p), boundary_conditions(p))
     buckling = {}
     if p.imperfection.shape == "buckling_mode" and p.imperfection.amplitude > 0:
-        model, buckling = buckled(model, p)
+        # the linear buckling analysis of the bonded load introduction (contact is not linear)
+        bonded = model if not model.contacts else assemble(parts, tie_of(p), boundary_conditions(p, bonded=True))
+        imperfect_model, buckling = buckled(bonded, p)
+        model = model.with_reference_positions(imperfect_model.X)
+    model = seat_devices(model)
     unscaled = model
     mass_report = {}
     if solver.mass_scaling_dt is not None:   # after the constraints: the scaling depends on them

@@ -71,6 +71,22 @@ class Loading(Strict):
     kinetic_ratio: float = fld(0.03, "-", "kinetic: design E_kin / E_el", gt=0, lt=1)
     kinetic_from: float = fld(0.05, "-", "kinetic: the ratio is held from this fraction of max_displacement",
                               gt=0, lt=1)
+    device: Literal["bonded", "cylinder", "pad"] = fld(
+        "bonded", "", "load introduction: the top-skin nodes of the zone displaced (bonded), or a rigid cylinder "
+        "or a rigid pad with rounded edges in penalty contact (docs/contact.md)")
+    device_radius: float = fld(12.5 * mm, "m", "cylinder: radius of the loading cylinder", gt=0)
+    device_width: float = fld(25 * mm, "m", "pad: width of the loading pad's face (ASTM C393 / D7249: 25 mm)", gt=0)
+    device_edge_radius: float = fld(3 * mm, "m", "pad: radius of its rounded edges (at most device_width / 2)", gt=0)
+    device_rotation: Literal["fixed", "free"] | None = fld(
+        None, "", "cylinder and pad: rotation about their axis (default: free in four-point bending, fixed in "
+        "three-point, where the slope is zero by symmetry)")
+    device_friction: float = fld(0.0, "-", "cylinder and pad: Coulomb friction coefficient on the skin", ge=0)
+    support_device: Literal["node_line", "cylinder"] = fld(
+        "node_line", "", "supports: the bottom-skin nodes of support_width held (node_line), or fixed rigid "
+        "cylinders in frictionless penalty contact")
+    support_radius: float = fld(12.5 * mm, "m", "support_device = cylinder: radius of the support cylinders", gt=0)
+    penalty_factor: float = fld(0.2, "-", "contact devices: penalty of each node over the largest eigenvalue of "
+                                "its stiffness block (0.2 keeps the time step)", gt=0)
 
 
 class Imperfection(Strict):
@@ -149,9 +165,27 @@ class SandwichParams(Strict):
 
     @property
     def half_zone(self) -> float:
-        """Half the width of the loading zone [m] (default: 25 mm pad in 3PB, a load line in 4PB)."""
+        """Half the width of the loading zone [m]: of the bonded zone (default: 25 mm pad in 3PB,
+        a load line in 4PB), of the pad, or the cylinder's radius (the top-skin nodes it can
+        touch)."""
+        ld = self.loading
+        if ld.device == "cylinder":
+            return ld.device_radius
+        if ld.device == "pad":
+            return 0.5 * ld.device_width
+        return self.bonded_half_zone
+
+    @property
+    def bonded_half_zone(self) -> float:
+        """Half the width of the bonded loading zone [m] (default: 25 mm pad in 3PB, a load line in 4PB)."""
         w = self.loading.zone_width
         return 0.5 * (w if w is not None else (25 * mm if self.test == "three_point" else 0.0))
+
+    @property
+    def device_rotation(self) -> str:
+        """Rotation of a loading cylinder or pad: the key's, else free in four-point bending."""
+        r = self.loading.device_rotation
+        return r if r is not None else ("free" if self.test == "four_point" else "fixed")
 
 
 #: Flat keys of earlier configs and where they went.
@@ -195,12 +229,29 @@ def geometry_problems(p: SandwichParams) -> list[str]:
         out.append(f"scenario.lattice.center_x = {lat.center_x}: the lattice spans x = [{x0:.4g}, {x1:.4g}] m, "
                    f"outside the modelled panel [{lo:.4g}, {hi:.4g}] m")
     hz = p.half_zone
-    zw = 2 * hz
+    zone = {"bonded": f"zone_width = {2 * hz}", "cylinder": f"device_radius = {hz}",
+            "pad": f"device_width = {2 * hz}"}[p.loading.device]
     if p.load_x - hz < p.support_x or p.load_x + hz > (p.mid_x if p.half_model else g.length - p.support_x):
-        out.append(f"scenario.loading.zone_width = {zw} m: the loading zone leaves the span")
+        out.append(f"scenario.loading.{zone} m: the loading zone leaves the span")
     if not (x0 <= p.load_x - hz and p.load_x + hz <= x1):
-        out.append(f"scenario.loading.zone_width = {zw} m: the loading zone must lie over the lattice "
+        out.append(f"scenario.loading.{zone} m: the loading zone must lie over the lattice "
                    f"(x = [{x0:.4g}, {x1:.4g}] m)")
+    ld = p.loading
+    if ld.device != "bonded" and ld.zone_width is not None:
+        out.append(f"scenario.loading.zone_width = {ld.zone_width} m: only with device = 'bonded' (the {ld.device}'s "
+                   f"size is device_{'radius' if ld.device == 'cylinder' else 'width'})")
+    if ld.device == "pad" and ld.device_edge_radius > 0.5 * ld.device_width:
+        out.append(f"scenario.loading.device_edge_radius = {ld.device_edge_radius} m: must be <= device_width / 2 = "
+                   f"{0.5 * ld.device_width:g} m")
+    if ld.device == "bonded" and "device_rotation" in ld.model_fields_set:
+        out.append("scenario.loading.device_rotation: only with device = 'cylinder' or 'pad' (a bonded zone moves "
+                   "as one)")
+    if ld.support_device == "cylinder" and ld.support_width > 0:
+        out.append(f"scenario.loading.support_width = {ld.support_width} m: only with support_device = 'node_line' "
+                   "(a cylinder's size is support_radius)")
+    if ld.support_device == "cylinder" and p.support_x - ld.support_radius < 0:
+        out.append(f"scenario.loading.support_radius = {ld.support_radius} m: the support cylinder at "
+                   f"x = {p.support_x:.4g} m reaches past the panel's end")
     if p.support_x - 0.5 * p.loading.support_width < 0:
         out.append(f"scenario.loading.support_width = {p.loading.support_width} m: the support at "
                    f"x = {p.support_x:.4g} m leaves the panel")
