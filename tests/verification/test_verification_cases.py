@@ -37,6 +37,12 @@ TOL_SANDWICH_MODELS = 0.02
 TOL_4PB = 0.03             # issue 11: line and rotating pad vs sandwich beam theory (a line's local
 #                            indentation softens the load point by ~1.5 %; the beam has none)
 TOL_4PB_CLAMPED = 0.10     # a fixed pad clamps the slope: stiffer than theory, by less than this
+TOL_CONTACT_LINE = 0.015   # issue 12: a cylinder or a free pad in contact vs the bonded line at mid-span: the
+#                            load spreads over a contact a few mm wide instead of a line (the line's local
+#                            indentation, ~1.5 % of the load point, bounds the change at mid-span)
+TOL_CONTACT_SUPPORT = 0.05  # a support cylinder: its indentation (skin and core over a contact a few mm wide),
+#                            absent from beam theory and from the node-line support, adds to the mid-span
+#                            deflection, which is measured from the undeformed position
 
 #: The tolerance of every check of every case.
 TOLERANCES = dict(
@@ -52,6 +58,12 @@ TOLERANCES = dict(
                               rotating_pad_mid_span=TOL_4PB, pad_load_point=TOL_4PB_CLAMPED,
                               pad_mid_span=TOL_4PB_CLAMPED),
 )
+#: The checks of elastic_sandwich_4pb's contact introductions (contact = true).
+CONTACT_4PB = dict(cylinder_mid_span=TOL_4PB, contact_pad_mid_span=TOL_4PB, cylinders_mid_span=TOL_4PB + TOL_CONTACT_SUPPORT,
+                   cylinder_vs_line_mid_span=TOL_CONTACT_LINE, contact_pad_vs_line_mid_span=TOL_CONTACT_LINE,
+                   cylinders_vs_line_mid_span=TOL_CONTACT_SUPPORT)
+BONDED_4PB = set(TOLERANCES["elastic_sandwich_4pb"])
+TOLERANCES["elastic_sandwich_4pb"].update(CONTACT_4PB)
 
 
 def run_case(case: str, **params) -> dict:
@@ -136,12 +148,22 @@ def test_elastic_sandwich_hybrid_and_all_fe():
 def test_elastic_sandwich_4pb_line_pad_and_rotating_pad():
     """The fixed pad clamps the slope under the load: stiffer than the line and the rotating pad,
     which agree with beam theory (the rotating pad's mid-span within 0.5 % of the line's)."""
-    r = run_case("elastic_sandwich_4pb", sandwich={"lattice": {"shape": [200, 10, 1]}})
+    r = run_case("elastic_sandwich_4pb", sandwich={"lattice": {"shape": [200, 10, 1]}}, contact=False)
     k = r["stiffness_N_per_mm"]
-    assert set(r["checks"]) == set(TOLERANCES["elastic_sandwich_4pb"])
+    assert set(r["checks"]) == BONDED_4PB
     assert_checks(r)
     assert k["pad"]["mid_span"] > 1.02 * k["line"]["mid_span"]
     assert k["rotating_pad"]["mid_span"] == pytest.approx(k["line"]["mid_span"], rel=0.005)
+
+
+def test_elastic_sandwich_4pb_in_contact():
+    """A rigid cylinder, a rigid pad (both turning freely) and support cylinders in penalty
+    contact at 10 kN: the mid-span stiffness against beam theory and the bonded line, and the
+    penetration below 1 % of the skin thickness (issue 12)."""
+    r = run_case("elastic_sandwich_4pb", sandwich={"lattice": {"shape": [200, 10, 1]}})
+    assert set(r["checks"]) == set(TOLERANCES["elastic_sandwich_4pb"])
+    assert_checks(r)
+    assert max(r["penetration_over_skin"].values()) < 0.01
 
 
 def test_every_config_parses():

@@ -3,7 +3,8 @@
 :func:`run` repeats :func:`ldem.dynamics.step.step` to the end time or a stop rule, and at
 every output step records a history row with the energy balance
 
-    E_kin + E_el(bars) + E_el(hex) + D_fracture + W_damping (+ D_hourglass) = W_external
+    E_kin + E_el(bars) + E_el(hex) + D_fracture + W_damping (+ D_hourglass)
+          (+ E_contact + D_friction) = W_external
 
 whose error is checked: a non-finite state, an element turned inside out or an energy that
 grows without input stops the run with :class:`ldem.errors.InstabilityError`, after what was
@@ -21,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
+from ldem.dynamics.contact import body_force, stored_energy
 from ldem.dynamics.state import State, elastic_energies, kinetic_energy
 from ldem.dynamics.step import Workspace, advance, step
 from ldem.dynamics.timestep import TimeStepReport, resolve_time_step
@@ -82,7 +84,8 @@ class RunResult:
 
 
 def load_of(model, work: Workspace, t: float) -> float:
-    """The load [N] after a step: the reaction of the load's constraint, or the applied total
+    """The load [N] after a step: the reaction of the load's constraint, the force of the
+    load's rigid body on the structure along the load's component (at t), or the applied total
     of the load's force at t, times its scale and sign (0 without a load)."""
     m = model.load
     if m is None:
@@ -90,6 +93,9 @@ def load_of(model, work: Workspace, t: float) -> float:
     for g, c in enumerate(model.constraints):
         if c.name == m.name:
             return m.sign * m.scale * work.reaction[g]
+    for b, c in enumerate(model.contacts):
+        if c.name == m.name:
+            return m.sign * m.scale * body_force(work.contact, b, m.component)
     return m.sign * m.scale * model.force(m.name).value(t)
 
 
@@ -129,8 +135,13 @@ def run(model, settings: SolverSettings, writer=None, observers=(), dt_report=No
 
     def take_row(st):
         rows["now"] = _state_row(model, st, dt)
+        if model.contacts:   # the contact forces at t_n are known (ldem.dynamics.contact)
+            rows["now"].update(contact_J=stored_energy(work.contact), friction_J=st.work_friction)
 
     outputs = _Outputs(settings.output_interval, n_steps)
+    # models with rigid bodies in contact (ldem.model.contact) step one by one: the compiled
+    # driver has no contact forces yet
+    compiled = not model.contacts
     cap = _IntervalCap()
     next_due = getattr(checkpointer, "next_due_step", None)
     try:
@@ -143,7 +154,7 @@ def run(model, settings: SolverSettings, writer=None, observers=(), dt_report=No
             due = next_due() if next_due is not None else None
             if due is not None and state.step < due < end:
                 end = due
-            if end > state.step:
+            if end > state.step and compiled:
                 t0 = time.perf_counter()
                 n = end - state.step
                 watch.peak_load, watch.peak_time = advance(model, state, dt, n, work, alpha=settings.damping_alpha,
@@ -216,7 +227,7 @@ def _state_row(model, state, dt) -> dict:
     m = model.load
     value = 0.0
     if m is not None:
-        held = [c for c in model.constraints if c.name == m.name]
+        held = [c for c in (*model.constraints, *(c.body for c in model.contacts)) if c.name == m.name]
         value = held[0].value(t) if held else 0.0
     row["load_point_displacement_m"] = (m.sign if m is not None else 1.0) * value
     row["load_N"] = 0.0
@@ -237,7 +248,8 @@ def _gauge_values(model, state) -> dict:
 def _complete_row(row, state, load, energy, viscous=False) -> None:
     """Add load, kinetic energy, works (at t, without the half step beyond it) and the
     energy-balance error to ``row``; with viscous hourglass control (``viscous``) also the work
-    it dissipated, ``hourglass_damping_J``, which enters the balance."""
+    it dissipated, ``hourglass_damping_J``, which enters the balance; with rigid bodies the
+    row's ``contact_J`` and ``friction_J`` enter it too."""
     work = state.work_external - 0.5 * energy.work_external + state.initial_energy
     damp = state.work_damping - 0.5 * energy.work_damping
     row["load_N"] = load
@@ -248,6 +260,7 @@ def _complete_row(row, state, load, energy, viscous=False) -> None:
         damp += row["hourglass_damping_J"]
     row["external_work_J"] = work - state.initial_energy
     stored = energy.kinetic + row["elastic_bars_J"] + row["elastic_hex_J"] + row["fracture_J"]
+    stored += row.get("contact_J", 0.0) + row.get("friction_J", 0.0)
     scale = max(abs(work), stored, 1e-30)
     row["energy_error"] = (stored + damp - work) / scale
 

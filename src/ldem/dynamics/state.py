@@ -2,12 +2,13 @@
 
 At the top of step n (time t_n = n dt) the state holds the positions x(t_n), the velocities
 v(t_n - dt/2) of the leapfrog, the history strain of every bar, the step each bar broke at,
-the velocities of the constrained DOFs, and the works done so far.
+the velocities of the constrained DOFs, the rigid bodies' angles and friction stick points
+(ldem.model.contact), and the works done so far.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -24,10 +25,13 @@ class State:
     eps_hist : (n_bars,) history strain of each bar [-]: its residual strain eps_r (residual
     law) or the largest strain reached kappa (damage law); break_step : (n_bars,) int64, the
     step at which each bar broke (-1: intact); c_vel : (n_c,) velocity of each constrained DOF
-    at t_n - dt/2 [m/s]; step : n; t : t_n [s]; work_external, work_damping,
-    work_hourglass_damping : work of the constraints and loads, dissipated by damping, and
-    dissipated by viscous hourglass control, up to t_n - dt/2 + dt [J]; initial_energy :
-    energy of a given initial state (it enters the balance) [J].
+    at t_n - dt/2 [m/s]; theta : (n_bodies,) angle of each rigid body [rad]; anchor : (n_cn, 4)
+    the friction stick points of the contact nodes, body after body (ldem.kernels.contact:
+    [xi_x, xi_y] in the body's frame [m], z [m], 1.0 if set); step : n; t : t_n [s];
+    work_external, work_damping, work_hourglass_damping : work of the constraints, loads and
+    moving rigid bodies, dissipated by damping, and dissipated by viscous hourglass control, up
+    to t_n - dt/2 + dt [J]; work_friction : dissipated by friction up to t_n [J];
+    initial_energy : energy of a given initial state (it enters the balance) [J].
     """
 
     x: np.ndarray
@@ -35,24 +39,31 @@ class State:
     eps_hist: np.ndarray
     break_step: np.ndarray
     c_vel: np.ndarray
+    theta: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    anchor: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
     step: int = 0
     t: float = 0.0
     work_external: float = 0.0
     work_damping: float = 0.0
     initial_energy: float = 0.0
     work_hourglass_damping: float = 0.0
+    work_friction: float = 0.0
 
     #: What defines the state (what a checkpoint must hold).
-    ARRAYS = ("x", "v", "eps_hist", "break_step", "c_vel")
-    SCALARS = ("step", "t", "work_external", "work_damping", "initial_energy", "work_hourglass_damping")
+    ARRAYS = ("x", "v", "eps_hist", "break_step", "c_vel", "theta", "anchor")
+    SCALARS = ("step", "t", "work_external", "work_damping", "initial_energy", "work_hourglass_damping",
+               "work_friction")
 
     @staticmethod
     def initial(model) -> "State":
         """The model at rest in its reference configuration, every bar intact."""
         n = model.n_nodes
         n_c = sum(len(model.node_sets[c.node_set]) * len(c.components) for c in model.constraints)
+        contacts = model.contacts
+        n_cn = sum(len(c.node_ids) for c in contacts)
         return State(x=model.X.copy(), v=np.zeros((n, 3)), eps_hist=np.zeros(model.bars.n_bars),
-                     break_step=np.full(model.bars.n_bars, -1, np.int64), c_vel=np.zeros(n_c))
+                     break_step=np.full(model.bars.n_bars, -1, np.int64), c_vel=np.zeros(n_c),
+                     theta=np.array([c.body.angle for c in contacts], np.float64), anchor=np.zeros((n_cn, 4)))
 
 
 def elastic_energies(model, state: State) -> dict:

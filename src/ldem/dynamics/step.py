@@ -4,7 +4,8 @@ From t_n to t_n+1 = t_n + dt, with C = alpha M::
 
     f_int(t_n)      bars (bilinear law, history advanced) and hexahedra at x(t_n) (viscous
                     hourglass forces of one-point elements with v(n-1/2))
-    f_ext(t_n)      nodal force loads at their ramp value, plus any extra force terms
+    f_ext(t_n)      nodal force loads at their ramp value, plus any extra force terms, plus
+                    the rigid bodies' contact forces (ldem.dynamics.contact)
     v(n+1/2)        = [(1 - alpha dt/2) v(n-1/2) + dt (f_ext - f_int) / m] / (1 + alpha dt/2)
     x(n+1)          = x(n) + dt v(n+1/2)
     constrained DOFs set to their prescribed value at t_n+1; reactions and their work
@@ -15,7 +16,8 @@ viscous hourglass forces, dissipated, among them).
 
 :func:`step` is the readable form: one kernel call per part. The solver runs the steps between
 two outputs in one compiled call (ldem.kernels.driver, through :func:`advance`), which calls
-the same per-chunk kernels in the same order: the two agree bit for bit.
+the same per-chunk kernels in the same order: the two agree bit for bit. A model with rigid
+bodies in contact goes through :func:`step` only (the driver does not have the contact yet).
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from ldem.dynamics.contact import ContactArrays, body_work, contact_forces
 from ldem.dynamics.partition import Partition
 from ldem.dynamics.state import State
 from ldem.kernels.owned import extended
@@ -52,7 +55,8 @@ class Workspace:
     constraint) with their chunk lists c_ids, c_lo and per-DOF terms c_f (n_c,), c_out
     (n_c, 4); the reaction of each constraint (n_constraints,) [N]; the force DOFs fd_node,
     fd_comp, fd_force (n_fd,), fd_ids, fd_lo, fd_last (the last entry of each DOF), fd_w;
-    force_dofs ((ids, component) per force); parts (n_chunks, 2).
+    force_dofs ((ids, component) per force); parts (n_chunks, 2); contact : the rigid bodies'
+    ContactArrays (ldem.dynamics.contact).
     """
 
     part: Partition
@@ -90,6 +94,7 @@ class Workspace:
     fd_w: np.ndarray
     force_dofs: tuple
     parts: np.ndarray
+    contact: ContactArrays
 
     @property
     def n_chunks(self) -> int:
@@ -141,7 +146,7 @@ class Workspace:
             fd_node=fd_node, fd_comp=fd_comp, fd_force=fd_force, fd_ids=fd_ids, fd_lo=fd_lo, fd_last=fd_last,
             fd_w=np.zeros(len(fd_node)), force_dofs=tuple((model.node_sets[f.node_set], f.component)
                                                           for f in model.forces),
-            parts=np.zeros((n_chunks, 2)))
+            parts=np.zeros((n_chunks, 2)), contact=ContactArrays.of(model))
 
     # --- the kernels' argument groups ----------------------------------------------------
 
@@ -246,12 +251,17 @@ def step(model, state: State, dt: float, *, alpha: float = 0.0, forces=(), work:
     extra force terms, each with ``add(model, state, f_ext)`` adding its forces at t_n [N] and
     returning nothing (their work enters through the nodes they load); work : the Workspace
     (made here if None); on_forces : optional callable(state) called once the forces at t_n
-    are known, before the update (where a history row is taken). Updates state in place and
-    returns the step's energies.
+    are known, before the update (where a history row is taken). The rigid bodies' contact
+    forces at t_n join the external forces; their work is that of the moving bodies
+    (ldem.dynamics.contact). Updates state in place and returns the step's energies.
     """
     w = work if work is not None else Workspace.of(model)
     n = state.step
     internal_forces(model, state, w)
+    touching = w.contact.n_bodies > 0
+    if touching:
+        contact_forces(model, state, n * dt, w.contact)
+        w.f[:len(w.mass)] -= w.contact.f
     loaded = bool(model.forces) or bool(forces)
     values = np.array([f.value(n * dt) / len(ids) for f, (ids, _) in zip(model.forces, w.force_dofs)], np.float64)
     if loaded:
@@ -271,6 +281,8 @@ def step(model, state: State, dt: float, *, alpha: float = 0.0, forces=(), work:
         load_work = load_work_sum(w.fd_last, w.fd_w)
     kinetic, c_work, damping, hourglass = step_energies(w.parts, w.c_group, w.c_out, w.reaction, load_work, dt,
                                                         alpha, loaded, w.f_hg.shape[0] > 0)
+    if touching:
+        c_work += body_work(model, w.contact, n, dt)
     w.save_motion(state, in_b=True)
     state.work_external += c_work
     state.work_damping += damping
@@ -304,6 +316,9 @@ def advance(model, state: State, dt: float, n: int, work: Workspace, *, alpha: f
     w = work
     if n <= 0:
         return peak
+    if model.contacts:
+        raise NotImplementedError("advance: the compiled driver has no contact forces; a model with rigid bodies "
+                                  "steps through step()")
     steps = np.arange(state.step, state.step + n)
     group_u = np.empty((n, len(model.constraints)))
     for g, c in enumerate(model.constraints):

@@ -39,9 +39,10 @@ def columns(rows: list[dict]) -> dict[str, np.ndarray]:
 
 
 def load_point_displacement(model, t: float) -> float:
-    """The load's prescribed displacement at time t [s], times its sign [m] (0 for a force load)."""
+    """The load's prescribed displacement (of its constraint or rigid body) at time t [s], times
+    its sign [m] (0 for a force load)."""
     m = model.load
-    held = [c for c in model.constraints if m is not None and c.name == m.name]
+    held = [c for c in (*model.constraints, *(c.body for c in model.contacts)) if m is not None and c.name == m.name]
     return m.sign * held[0].value(t) if held else 0.0
 
 

@@ -34,7 +34,7 @@ from ldem.errors import InputError
 from ldem.io.atomic import atomic_path
 
 CHECKPOINT = "checkpoint.npz"
-FORMAT = 3
+FORMAT = 4   # 4: the rigid bodies' angles and stick points, the friction work
 
 
 def canonical_json(data) -> str:
@@ -79,6 +79,11 @@ class Fingerprint:
         conditions = [model.node_sets[c.node_set] for c in (*model.constraints, *model.forces)]
         conditions += [np.array([c.displacement, *c.components], float) for c in model.constraints]
         conditions += [np.array([f.force, f.component], float) for f in model.forces]
+        conditions += [a for c in model.contacts
+                       for a in (c.node_ids, c.k, c.geometry, np.array([*c.body.position, c.body.angle,
+                                                                        c.body.motion.displacement,
+                                                                        c.body.motion.component,
+                                                                        c.body.penalty.friction], float))]
         arrays = _hash_arrays(model.X, model.mass, b.nodes, b.L0, b.EA, b.kind, b.material_id, np.array([int(b.law)]),
                               h.nodes, h.type_id, h.K, *conditions)
         return Fingerprint(config_hash(data), arrays, _hash_arrays(b.eps_p, b.eps_u, b.Gf), float(dt))

@@ -8,7 +8,20 @@ sandwich beam theory with the skins' and the core's own bending:
   cannot rotate, it clamps the beam's slope there);
 * ``rotating_pad``: the pad's nodes on a rigid line that may turn, u_y = u_0 + theta (x - x_load),
   theta free (a multi-point constraint solved with the linear statics; a rocker pad of the
-  ASTM D7249 fixtures).
+  ASTM D7249 fixtures);
+
+and, with ``contact`` (issue 12), the rigid bodies of scenario.loading.device in frictionless
+penalty contact (the auto penalty), solved statically (ldem.dynamics.statics.solve_contact) at
+the displacement that gives ``contact_load`` on the bonded line:
+
+* ``cylinder``: a loading cylinder (device_radius), turning freely;
+* ``contact_pad``: a rigid pad of ``pad_width`` with rounded edges, turning freely;
+* ``cylinders``: the loading cylinder and a support cylinder (support_radius) under the support.
+
+Their mid-span stiffness is the beam's, as the bonded line's; the load-point stiffness adds the
+local indentation of skin and core under the body; the support cylinder adds the indentation
+over the support to the mid-span deflection. The largest penetration is reported over the skin
+thickness (the auto penalty keeps it below 1 %).
 
 Beam theory (Allen 1969; Zenkert 1995), two loads P/2 at a from the supports, span S:
 load point a^2 (3 S - 4 a) / (12 D) + a / (2 S_c), mid-span a (3 S^2 - 4 a^2) / (48 D) + a / (2 S_c),
@@ -23,13 +36,18 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from ldem.dynamics.statics import stiffness_matrix
+from ldem.dynamics.statics import solve_contact, stiffness_matrix
 from ldem.errors import InputError
 from ldem.io.config import Strict, fld
+from ldem.kernels.contact import FY, PENETRATION
+from ldem.model import Ramp
 from ldem.scenarios import sandwich
 from ldem.scenarios.verification.common import VerificationScenario, case_summary, check, short_settings
 
 INTRODUCTIONS = ("line", "pad", "rotating_pad")
+#: The contact introductions: the sandwich's scenario.loading keys of each (the pad's width is pad_width).
+DEVICES = dict(cylinder=dict(device="cylinder"), contact_pad=dict(device="pad"),
+               cylinders=dict(device="cylinder", support_device="cylinder", support_width=0.0))
 
 
 class Sandwich4PBParams(Strict):
@@ -39,10 +57,13 @@ class Sandwich4PBParams(Strict):
     pad_width: float = fld(0.025, "m", "width of the pad of the pad and rotating_pad introductions", gt=0)
     explicit_steps: int = fld(20, "steps", "explicit steps of the line model (so that the usual files are written)",
                               ge=1)
+    contact: bool = fld(True, "", "also the rigid cylinder, pad and support cylinders in penalty contact")
+    contact_load: float = fld(10e3, "N", "contact: total load of the full width at which they are solved", gt=0)
 
 
-def four_point_params(p: Sandwich4PBParams, zone_width: float):
-    """The sandwich parameters of the case: four-point, cv = 0, plane strain, the given zone."""
+def four_point_params(p: Sandwich4PBParams, zone_width: float | None, loading: dict | None = None):
+    """The sandwich parameters of the case: four-point, cv = 0, plane strain, the given zone
+    (None: a contact device, its scenario.loading keys in ``loading``)."""
     data = {k: dict(v) if isinstance(v, dict) else v for k, v in p.sandwich.items()}
     fixed = [f"scenario.sandwich.{k}: set by the case" for k in ("type", "test") if k in data]
     if "zone_width" in data.get("loading", {}):
@@ -52,7 +73,8 @@ def four_point_params(p: Sandwich4PBParams, zone_width: float):
     data.update(type="sandwich_bending", test="four_point")
     data["random_field"] = {"cv": 0.0, **data.get("random_field", {})}
     data["geometry"] = {"slice": "plane_strain", **data.get("geometry", {})}
-    data["loading"] = {**data.get("loading", {}), "zone_width": zone_width}
+    zone = {"zone_width": zone_width} if zone_width is not None else {}
+    data["loading"] = {**data.get("loading", {}), **zone, **(loading or {})}
     try:
         return sandwich.parse_params(data)
     except InputError as err:
@@ -95,14 +117,30 @@ def stiffnesses(model, p, rotating=False) -> dict:
     return dict(load_point=P / d_load, mid_span=P / mid)
 
 
+def contact_stiffnesses(p: Sandwich4PBParams, device: str, displacement: float) -> dict:
+    """Load-point and mid-span stiffness [N/m] of the full width with the contact ``device``
+    (a key of DEVICES) lowered by ``displacement`` [m], and the largest penetration over the
+    skin thickness; the static solution in two load steps (1/30 of it, then all of it)."""
+    keys = dict(DEVICES[device], max_displacement=displacement)
+    if keys["device"] == "pad":
+        keys["device_width"] = p.pad_width
+    q = four_point_params(p, None, keys)
+    model = sandwich.build(q).model.with_ramp("load", Ramp("linear", 1.0))
+    u, _, out = solve_contact(model, 1.0, fractions=(1.0 / 30, 1.0))
+    P = -float(out[0, FY]) * model.load.scale
+    mid = -float(u[model.node_sets["mid_bottom"], 1].mean())
+    return dict(load_point=P / displacement, mid_span=P / mid,
+                penetration_over_skin=float(out[:, PENETRATION].max()) / q.geometry.skin_thickness)
+
+
 def build_sandwich_4pb(p: Sandwich4PBParams) -> VerificationScenario:
     line, pad = four_point_params(p, 0.0), four_point_params(p, p.pad_width)
     model_line = sandwich.build(line).model
     return VerificationScenario(p, model_line, short_settings(model_line, p.explicit_steps),
-                                lambda hist, obs: sandwich_4pb_result(line, pad, model_line))
+                                lambda hist, obs: sandwich_4pb_result(line, pad, model_line, p))
 
 
-def sandwich_4pb_result(line, pad, model_line) -> dict:
+def sandwich_4pb_result(line, pad, model_line, p=None) -> dict:
     model_pad = sandwich.build(pad).model
     k = {"line": stiffnesses(model_line, line), "pad": stiffnesses(model_pad, pad),
          "rotating_pad": stiffnesses(model_pad, pad, rotating=True)}
@@ -115,7 +153,20 @@ def sandwich_4pb_result(line, pad, model_line) -> dict:
     mm = 1e-3
     checks = {f"{intro}_{where}": check(k[intro][where] * mm, theory[where] * mm, src)
               for intro in INTRODUCTIONS for where in ("load_point", "mid_span")}
+    intros = INTRODUCTIONS
+    extra = {}
+    if p is not None and p.contact:
+        d = p.contact_load / k["line"]["load_point"]
+        for device in DEVICES:
+            k[device] = contact_stiffnesses(p, device, d)
+            checks[f"{device}_mid_span"] = check(k[device]["mid_span"] * mm, theory["mid_span"] * mm, src)
+            checks[f"{device}_vs_line_mid_span"] = check(k[device]["mid_span"] * mm, k["line"]["mid_span"] * mm,
+                                                         "the bonded load line of this model")
+        intros = (*INTRODUCTIONS, *DEVICES)
+        extra = dict(contact_load_N=p.contact_load, contact_displacement_m=d,
+                     penetration_over_skin={dv: k[dv].pop("penetration_over_skin") for dv in DEVICES})
     return case_summary("elastic_sandwich_4pb", checks, "line_mid_span",
                         quantity="stiffness [N/mm], total load of the full width over the deflection",
-                        stiffness_N_per_mm={i: {w: v * mm for w, v in k[i].items()} for i in INTRODUCTIONS},
-                        theory_N_per_mm={w: v * mm for w, v in theory.items()}, pad_width_m=pad.half_zone * 2)
+                        stiffness_N_per_mm={i: {w: v * mm for w, v in k[i].items()} for i in intros},
+                        theory_N_per_mm={w: v * mm for w, v in theory.items()}, pad_width_m=pad.half_zone * 2,
+                        **extra)
