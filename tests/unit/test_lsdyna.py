@@ -18,6 +18,7 @@ import json
 import math
 import types
 import warnings
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -32,8 +33,8 @@ from ldem.io.lsdyna import (UNITS, curve_lcint, export_problems, lattice_masses,
                             rediscretisation_errors, strength_classes, write_deck)
 from ldem.kernels.bars import DAMAGE
 from ldem.kernels.reference import envelope_ref
-from ldem.model import (BarSet, BoundaryConditions, Box, Constraint, Gauge, HexSet, LatticePart, LoadMeasure,
-                        Model, Parts, Ramp, Tie, assemble, lattice_bars)
+from ldem.model import (BarSet, BoundaryConditions, Box, Constraint, Contact, Cylinder, Gauge, HexSet, LatticePart,
+                        LoadMeasure, Model, Parts, Ramp, RigidBody, Tie, assemble, lattice_bars)
 from ldem.model.lattice import cubic_lattice
 from ldem.model.materials import preset
 from ldem.model.mesh import lumped_masses, structured_hex_mesh
@@ -504,3 +505,15 @@ def test_solid_parts_per_material_and_formulation(tmp_path):
         ("core", "selective_reduced", 4), ("skin", "one_point IHQ 6 QM 0.5", 4), ("skin", "incompatible_modes", 4)]
     test_every_card_fits_its_columns(m, tmp_path)
     test_pydyna_reads_every_field_where_we_wrote_it(m, tmp_path)
+
+
+def test_rigid_bodies_are_named_as_not_written(model, tmp_path):
+    """A rigid body in contact has no card in the deck: the export says so (report, deck header)
+    instead of dropping it silently."""
+    body = RigidBody("roller", Cylinder(0.01), (1e-3, 0.012), "right")
+    ids = model.node_sets["right"]
+    with_body = replace(model, contacts=(Contact(body, ids, np.full(len(ids), 1e5)),))
+    text, report = export(with_body, tmp_path)
+    (line,) = [w for w in report["warnings"] if "roller" in w]
+    assert "not written" in line and "'right'" in line
+    assert "$ warning: rigid body 'roller'" in text

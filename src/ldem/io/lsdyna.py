@@ -409,6 +409,10 @@ def _report(model, settings, dt, u, sc, m_lat, lcint, ms) -> dict:
         if n_low:
             warnings.append(f"{n_low} hexahedra have a stable step below mass_scaling_dt = {ms:.4g} s from their "
                             "density alone: LS-DYNA's DT2MS adds mass to them on top of the nodal masses written")
+    for c in model.contacts:
+        warnings.append(f"rigid body {c.name!r} ({type(c.body.shape).__name__.lower()} in penalty contact with the "
+                        f"{len(c.node_ids)} nodes of node set {c.body.node_set!r}) is not written: the deck has no "
+                        "*RIGIDWALL or *CONTACT card for it, so nothing loads or supports those nodes in LS-DYNA")
     return dict(
         units=u.name, unit_labels=u.header(), n_nodes=model.n_nodes, n_bars=model.bars.n_bars,
         n_hex=model.hexes.n_hex, n_masses=int(np.count_nonzero(m_lat > 0)),
