@@ -1,6 +1,6 @@
 """Rigid bodies in penalty contact (ldem.model.contact, ldem.dynamics.contact) against Hertz's
 line contact, and the explicit step with contact: no tension, the time step, the energy
-balance and exact resume.
+balance, exact resume, and the compiled driver bit for bit against the readable step.
 
 Hertz line contact (K. L. Johnson, Contact Mechanics, 1985, eqs. 4.45-4.47), a rigid cylinder
 of radius R pressed by P per unit length on an elastic half-space in plane strain::
@@ -28,7 +28,8 @@ from ldem.dynamics.contact import ContactArrays, centres
 from ldem.dynamics.solver import SolverSettings, run
 from ldem.dynamics.state import State
 from ldem.dynamics.statics import solve_contact, stiffness_matrix
-from ldem.dynamics.step import Workspace, step
+from ldem.dynamics.solver import load_of
+from ldem.dynamics.step import Workspace, advance, step
 from ldem.dynamics.timestep import DT_SAFETY, critical_time_step, largest_eigenvalue
 from ldem.kernels.contact import FY, N_ACTIVE, contacts_forces
 from ldem.model import (BoundaryConditions, Box, Constraint, Cylinder, LoadMeasure, Material, Pad, Parts, Penalty,
@@ -225,3 +226,30 @@ def test_load_is_the_bodys_force_and_its_displacement():
     assert h["load_N"][-1] == -2.0 * work.contact.out[0, FY]
     t = h["time_s"][-1]
     assert h["load_point_displacement_m"][-1] == -1.0 * model.contacts[0].body.value(t)
+
+
+@pytest.mark.parametrize("shape, rotation, mu", [(Cylinder(0.02), "fixed", 0.0), (Pad(0.02, 0.002), "free", 0.03)])
+def test_driver_with_contact_matches_step(shape, rotation, mu):
+    """advance() (the compiled driver) over stretches of any length gives the state of step()
+    repeated, bit for bit, with a moving body (stick points, a free pad's angle, the friction
+    work included) and the same peak of the body's load; on two chunks the motion is the same
+    bit for bit and the works to 1e-12 (sums in another order)."""
+    model = small_block(shape, RigidMotion(1, -1e-4, PushWithdraw(1e-3), rotation), friction=mu)
+    dt = DT_SAFETY * critical_time_step(model).dt_critical
+    ref, w_ref = State.initial(model), Workspace.of(model, 1)
+    peak_ref = 0.0
+    for n_chunks in (1, 2):
+        s, w = State.initial(model), Workspace.of(model, n_chunks)
+        peak = (0.0, 0.0)
+        for stretch in (7, 100, 333, 200):
+            if n_chunks == 1:
+                for _ in range(stretch):
+                    step(model, ref, dt, work=w_ref)
+                    peak_ref = max(peak_ref, load_of(model, w_ref, ref.t - dt))
+            peak = advance(model, s, dt, stretch, w, peak=peak)
+        for k in ("x", "v", "eps_hist", "break_step", "c_vel", "theta", "anchor"):
+            assert np.array_equal(getattr(s, k), getattr(ref, k)), (n_chunks, k)
+        for k in ("work_external", "work_damping", "work_friction"):
+            assert getattr(s, k) == pytest.approx(getattr(ref, k), rel=1e-12 if n_chunks > 1 else 0.0, abs=0.0), k
+        assert peak[0] == peak_ref > 1.0
+    assert mu == 0.0 or ref.work_friction > 0.0

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ldem.kernels.contact import DISSIPATION, E_NORMAL, E_TANGENT, FX, N_OUT, PENETRATION, contacts_forces
+from ldem.kernels.contact import E_NORMAL, E_TANGENT, FX, N_OUT, PENETRATION, contact_step
 
 
 @dataclass(frozen=True, eq=False)
@@ -61,22 +61,32 @@ def centres(model, t: float) -> np.ndarray:
     return np.array([c.body.centre(t) for c in model.contacts], np.float64).reshape(-1, 2)
 
 
-def contact_forces(model, state, t: float, arrays: ContactArrays) -> None:
-    """Set arrays.f (n_nodes, 3) to the contact forces [N] at state.x and time t [s], arrays.out
-    to each body's sums; turns free bodies (state.theta), commits the stick points
-    (state.anchor) and adds the slip's dissipation to state.work_friction [J]."""
+def centre_steps(model, steps, dt: float) -> tuple:
+    """(centres at t_n, at t_n-1, at t_n+1), each (len(steps), n_bodies, 2) [m], of the steps
+    n in ``steps`` (times before 0 taken at 0; the same numbers as :func:`centres`, bit for bit)."""
+    steps = np.asarray(steps, np.int64)
+    out = []
+    for shift in (0, -1, 1):
+        t = np.maximum((steps + shift) * dt, 0.0)
+        c = np.zeros((len(steps), len(model.contacts), 2))
+        for b, con in enumerate(model.contacts):
+            c[:, b, :] = np.asarray(con.body.position[:2], np.float64)
+            c[:, b, con.body.motion.component] += con.body.values(t)
+        out.append(c)
+    return tuple(out)
+
+
+def contact_forces(model, state, n: int, dt: float, arrays: ContactArrays) -> float:
+    """The contact of step n (ldem.kernels.contact.contact_step): arrays.f (n_nodes, 3) set to
+    the contact forces [N] at state.x, arrays.out to each body's sums; turns free bodies
+    (state.theta), commits the stick points (state.anchor), adds the slip's dissipation to
+    state.work_friction [J]; returns the work of the moving bodies in the step [J]."""
     a = arrays
-    a.f[:] = 0.0
-    contacts_forces(state.x, a.ids, a.lo, a.k, a.body, centres(model, t), state.theta, a.f, state.anchor, a.fc, a.out)
-    state.work_friction += float(a.out[:, DISSIPATION].sum())
-
-
-def body_work(model, arrays: ContactArrays, n: int, dt: float) -> float:
-    """Work of the moving bodies in step n [J]: F_b(t_n) . (c_b(t_n+1) - c_b(t_n-1)) / 2."""
-    if not arrays.n_bodies:
-        return 0.0
-    dc = 0.5 * (centres(model, (n + 1) * dt) - centres(model, (n - 1) * dt))
-    return float(np.sum(arrays.out[:, FX:FX + 2] * dc))
+    at, before, after = (c[0] for c in centre_steps(model, [n], dt))
+    work, dissipated = contact_step(state.x, a.ids, a.lo, a.k, a.body, at, before, after, state.theta, a.f,
+                                    state.anchor, a.fc, a.out)
+    state.work_friction += dissipated
+    return work
 
 
 def stored_energy(arrays: ContactArrays) -> float:

@@ -139,9 +139,6 @@ def run(model, settings: SolverSettings, writer=None, observers=(), dt_report=No
             rows["now"].update(contact_J=stored_energy(work.contact), friction_J=st.work_friction)
 
     outputs = _Outputs(settings.output_interval, n_steps)
-    # models with rigid bodies in contact (ldem.model.contact) step one by one: the compiled
-    # driver has no contact forces yet
-    compiled = not model.contacts
     cap = _IntervalCap()
     next_due = getattr(checkpointer, "next_due_step", None)
     try:
@@ -154,7 +151,7 @@ def run(model, settings: SolverSettings, writer=None, observers=(), dt_report=No
             due = next_due() if next_due is not None else None
             if due is not None and state.step < due < end:
                 end = due
-            if end > state.step and compiled:
+            if end > state.step:
                 t0 = time.perf_counter()
                 n = end - state.step
                 watch.peak_load, watch.peak_time = advance(model, state, dt, n, work, alpha=settings.damping_alpha,

@@ -16,8 +16,8 @@ viscous hourglass forces, dissipated, among them).
 
 :func:`step` is the readable form: one kernel call per part. The solver runs the steps between
 two outputs in one compiled call (ldem.kernels.driver, through :func:`advance`), which calls
-the same per-chunk kernels in the same order: the two agree bit for bit. A model with rigid
-bodies in contact goes through :func:`step` only (the driver does not have the contact yet).
+the same per-chunk kernels in the same order (the rigid bodies' contact serially before the
+chunks): the two agree bit for bit.
 """
 
 from __future__ import annotations
@@ -27,11 +27,12 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from ldem.dynamics.contact import ContactArrays, body_work, contact_forces
+from ldem.dynamics.contact import ContactArrays, centre_steps, contact_forces
 from ldem.dynamics.partition import Partition
 from ldem.dynamics.state import State
 from ldem.kernels.owned import extended
 from ldem.kernels.bars import bar_forces
+from ldem.kernels.contact import FX
 from ldem.kernels.driver import advance_steps, step_energies
 from ldem.kernels.hex8 import hex_forces
 from ldem.kernels.integrate import load_work_sum, update
@@ -260,7 +261,7 @@ def step(model, state: State, dt: float, *, alpha: float = 0.0, forces=(), work:
     internal_forces(model, state, w)
     touching = w.contact.n_bodies > 0
     if touching:
-        contact_forces(model, state, n * dt, w.contact)
+        body_work = contact_forces(model, state, n, dt, w.contact)
         w.f[:len(w.mass)] -= w.contact.f
     loaded = bool(model.forces) or bool(forces)
     values = np.array([f.value(n * dt) / len(ids) for f, (ids, _) in zip(model.forces, w.force_dofs)], np.float64)
@@ -282,7 +283,7 @@ def step(model, state: State, dt: float, *, alpha: float = 0.0, forces=(), work:
     kinetic, c_work, damping, hourglass = step_energies(w.parts, w.c_group, w.c_out, w.reaction, load_work, dt,
                                                         alpha, loaded, w.f_hg.shape[0] > 0)
     if touching:
-        c_work += body_work(model, w.contact, n, dt)
+        c_work += body_work
     w.save_motion(state, in_b=True)
     state.work_external += c_work
     state.work_damping += damping
@@ -293,18 +294,23 @@ def step(model, state: State, dt: float, *, alpha: float = 0.0, forces=(), work:
 
 
 def load_measure(model, work: Workspace, first: int, n: int, dt: float) -> tuple:
-    """(group, factor, values (n,)) of the load over steps first..first+n-1 as the driver takes
-    it (ldem.kernels.driver.advance_steps): factor x the reaction of constraint ``group``, or
-    (group -1) factor x values, the applied total of the load's force at t_n; (-1, 0, zeros)
-    without a load. The same numbers as ldem.dynamics.solver.load_of."""
+    """(group, factor, values (n,), body, column) of the load over steps first..first+n-1 as the
+    driver takes it (ldem.kernels.driver.advance_steps): factor x the reaction of constraint
+    ``group``, or (body >= 0) factor x column ``column`` of the rigid body's contact sums (its
+    force on the structure along the load's component), or factor x values, the applied total
+    of the load's force at t_n; (-1, 0, zeros, -1, 0) without a load. The same numbers as
+    ldem.dynamics.solver.load_of."""
     m = model.load
     if m is None:
-        return -1, 0.0, np.zeros(n)
+        return -1, 0.0, np.zeros(n), -1, 0
     for g, c in enumerate(model.constraints):
         if c.name == m.name:
-            return g, m.sign * m.scale, np.zeros(n)
+            return g, m.sign * m.scale, np.zeros(n), -1, 0
+    for b, c in enumerate(model.contacts):
+        if c.name == m.name:
+            return -1, m.sign * m.scale, np.zeros(n), b, FX + m.component
     steps = np.arange(first, first + n)
-    return -1, m.sign * m.scale, model.force(m.name).values((steps + 1) * dt - dt)
+    return -1, m.sign * m.scale, model.force(m.name).values((steps + 1) * dt - dt), -1, 0
 
 
 def advance(model, state: State, dt: float, n: int, work: Workspace, *, alpha: float = 0.0,
@@ -316,9 +322,6 @@ def advance(model, state: State, dt: float, n: int, work: Workspace, *, alpha: f
     w = work
     if n <= 0:
         return peak
-    if model.contacts:
-        raise NotImplementedError("advance: the compiled driver has no contact forces; a model with rigid bodies "
-                                  "steps through step()")
     steps = np.arange(state.step, state.step + n)
     group_u = np.empty((n, len(model.constraints)))
     for g, c in enumerate(model.constraints):
@@ -326,14 +329,18 @@ def advance(model, state: State, dt: float, n: int, work: Workspace, *, alpha: f
     f_vals = np.empty((n, len(model.forces)))
     for k, (f, (ids, _)) in enumerate(zip(model.forces, w.force_dofs)):
         f_vals[:, k] = f.values(steps * dt) / len(ids)
-    acc = np.array([state.work_external, state.work_damping, state.work_hourglass_damping, peak[0], peak[1]])
+    acc = np.array([state.work_external, state.work_damping, state.work_hourglass_damping, peak[0], peak[1],
+                    state.work_friction])
+    a = w.contact
+    contact = (a.ids, a.lo, a.k, a.body, *centre_steps(model, steps, dt), state.theta, a.f, state.anchor, a.fc, a.out)
     w.load(state)
     in_b = advance_steps(state.step, n, dt, alpha, w.xa, w.xb, w.va, w.vb, w.bufs, w.nodes, w.ghosts, w.bars(model),
                          w.matrix_hexes(model), w.vector_hexes(model), w.cons(state), w.loads, w.reaction, group_u,
-                         f_vals, bool(model.forces), load_measure(model, w, state.step, n, dt), acc)
+                         f_vals, bool(model.forces), load_measure(model, w, state.step, n, dt), contact, acc)
     w.save_history(state)
     w.save_motion(state, in_b=bool(in_b))
-    state.work_external, state.work_damping, state.work_hourglass_damping = (float(a) for a in acc[:3])
+    state.work_external, state.work_damping, state.work_hourglass_damping = (float(v) for v in acc[:3])
+    state.work_friction = float(acc[5])
     state.step += n
     state.t = state.step * dt
     return float(acc[3]), float(acc[4])

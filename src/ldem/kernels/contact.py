@@ -218,3 +218,25 @@ def contact_gaps(x, ids, centre, theta, geometry, g, normal):
 def empty_anchor(n: int) -> np.ndarray:
     """(n, 4) stick points of n contact nodes, none set."""
     return np.zeros((n, 4))
+
+
+@nb.njit(cache=True)
+def contact_step(x, c_ids, c_lo, c_k, c_body, centres, before, after, thetas, f_out, anchor, fc, outs):
+    """The contact of one explicit step n: every body's forces at x (n_rows, 3) [m] with the
+    bodies at ``centres`` (n_bodies, 2) [m] (arguments as :func:`contacts_forces`), set into
+    f_out at the contact nodes (zeroed there first; f_out is zero elsewhere); returns (the
+    work of the moving bodies, sum_b F_b . (after_b - before_b) / 2 with their centres at
+    t_n+1 and t_n-1 [J]; the energy the slip dissipated [J]), summed body after body."""
+    for i in range(c_ids.shape[0]):
+        node = c_ids[i]
+        f_out[node, 0] = 0.0
+        f_out[node, 1] = 0.0
+        f_out[node, 2] = 0.0
+    contacts_forces(x, c_ids, c_lo, c_k, c_body, centres, thetas, f_out, anchor, fc, outs)
+    work = 0.0
+    dissipated = 0.0
+    for b in range(c_body.shape[0]):
+        for d in range(2):
+            work += outs[b, FX + d] * (0.5 * (after[b, d] - before[b, d]))
+        dissipated += outs[b, DISSIPATION]
+    return work, dissipated

@@ -17,6 +17,7 @@ import numpy as np
 
 from ldem.kernels.bars import bar_chunk
 from ldem.kernels.constraints import constraint_sums
+from ldem.kernels.contact import contact_step
 from ldem.kernels.hex8 import hex_chunk
 from ldem.kernels.integrate import load_work_sum, subtract_loads, update_chunk
 from ldem.kernels.onepoint import point_chunk
@@ -45,7 +46,7 @@ def step_energies(parts, c_group, c_out, reaction, load_work, dt, alpha, loaded,
 
 @nb.njit(cache=True, parallel=True)
 def advance_steps(first, n, dt, alpha, xa, xb, va, vb, bufs, nodes, ghosts, bars, mhex, phex, cons, loads, reaction,
-                  group_u, f_vals, loaded, measure, acc):
+                  group_u, f_vals, loaded, measure, contact, acc):
     """Take n steps from step ``first`` on the extended node arrays (ldem.kernels.owned): xa,
     va (n_rows, 3) hold x(t_first) [m], v(t_first - dt/2) [m/s]; returns 0 when the result is
     in (xa, va), 1 when it is in (xb, vb).
@@ -68,7 +69,10 @@ def advance_steps(first, n, dt, alpha, xa, xb, va, vb, bufs, nodes, ghosts, bars
     fd_node, fd_comp, fd_force, fd_ids, fd_lo, fd_last, fd_w = loads
     ghost_node, ghost_lo, n_nodes = ghosts
     c_group, c_out = cons[3], cons[8]
-    group, factor, values = measure
+    group, factor, values, m_body, m_column = measure
+    c_ids, c_lo, c_k, c_body, c_at, c_before, c_after, thetas, f_c, anchor, c_fc, c_outs = contact
+    touching = c_body.shape[0] > 0
+    node_ids, node_lo = nodes[0], nodes[1]
     n_chunks = nodes[1].shape[0] - 1
     parts = np.zeros((n_chunks, 2))
     viscous = f_hg.shape[0] > 0
@@ -77,6 +81,11 @@ def advance_steps(first, n, dt, alpha, xa, xb, va, vb, bufs, nodes, ghosts, bars
         step = first + k
         gu = group_u[k]
         fv = f_vals[k]
+        body_work = 0.0
+        if touching:
+            body_work, dissipated = contact_step(xi, c_ids, c_lo, c_k, c_body, c_at[k], c_before[k], c_after[k], thetas,
+                                                 f_c, anchor, c_fc, c_outs)
+            acc[5] += dissipated
         for c in nb.prange(n_chunks):
             fill_ghosts(xi, ghost_node, ghost_lo, n_nodes, c)
             if viscous:
@@ -85,14 +94,25 @@ def advance_steps(first, n, dt, alpha, xa, xb, va, vb, bufs, nodes, ghosts, bars
             hex_chunk(xi, X, m_nodes, m_lo, m_type, K, dNdX, c, f)
             point_chunk(xi, vi, p_nodes, p_lo, p_type, pb, pgamma, pbeta, paffine, pvolume, pKq, pcq, pmoduli, pkind,
                         c, f, f_hg)
+            if touching:
+                for j in range(node_lo[c], node_lo[c + 1]):
+                    i = node_ids[j]
+                    f[i, 0] -= f_c[i, 0]
+                    f[i, 1] -= f_c[i, 1]
+                    f[i, 2] -= f_c[i, 2]
             subtract_loads(f, fd_node, fd_comp, fd_force, fd_ids, fd_last, fd_lo[c], fd_lo[c + 1], fv)
             update_chunk(c, xi, xo, vi, vo, bufs, nodes, ghosts, cons, loads, fv, gu, dt, alpha, False, parts)
         kinetic, c_work, damping, hourglass = step_energies(parts, c_group, c_out, reaction,
                                                             load_work_sum(fd_last, fd_w), dt, alpha, loaded, viscous)
+        if touching:
+            c_work += body_work
         acc[0] += c_work
         acc[1] += damping
         acc[2] += hourglass
-        load = factor * (reaction[group] if group >= 0 else values[k])
+        if m_body >= 0:
+            load = factor * c_outs[m_body, m_column]
+        else:
+            load = factor * (reaction[group] if group >= 0 else values[k])
         if load > acc[3]:
             acc[3] = load
             acc[4] = (step + 1) * dt - dt
