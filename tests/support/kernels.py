@@ -27,16 +27,21 @@ def layout(elements, n_nodes, n_chunks):
     return lists[0], ghost_node
 
 
-def bar_forces(x, bars, L0, EA, eps_p, eps_u, hist, brk, step, law, n_chunks=1):
-    """Bar forces (n_nodes, 3) [N]; hist and brk (n_bars,) advanced in place."""
+def bar_forces(x, bars, L0, EA, eps_p, eps_u, hist, brk, step, law, n_chunks=1, crush=None, eps_c=None,
+               eps_d=None):
+    """Bar forces (n_nodes, 3) [N]; hist and brk (n_bars,) advanced in place; with crushing
+    (eps_c, eps_d (n_bars,) [-]) also the compressive plastic strains ``crush`` (n_bars,)."""
     n = len(x)
     (ids, ab, lo), gn = layout(bars, n, n_chunks)
     h, b = hist[ids].copy(), brk[ids].astype(np.int32)
+    c = crush[ids].copy() if crush is not None else np.zeros(0)
     f = np.zeros((n + len(gn), 3))
-    table, kind, rec = kb.bar_data(L0, EA, eps_p, eps_u)
+    table, kind, rec = kb.bar_data(L0, EA, eps_p, eps_u, eps_c, eps_d)
     abk = np.column_stack([ab, kind[ids]]).astype(np.uint32)
-    kb.bar_forces(extended(np.asarray(x, float), gn), abk, table, rec[ids], h, b, lo, step, law, f)
+    kb.bar_forces(extended(np.asarray(x, float), gn), abk, table, rec[ids], h, c, b, lo, step, law, f)
     hist[ids], brk[ids] = h, b           # the copies of a halo bar agree
+    if crush is not None:
+        crush[ids] = c
     return f[:n]
 
 

@@ -30,6 +30,10 @@ CONFIG_CASES = [
     (dict(solver_extra="damping_ratio = 0.05"), "solver.damping_ratio = 0.05: needs solver.damping_frequency"),
     (dict(solver_extra="energy_tolerance = inf"), "solver.energy_tolerance = inf"),
     (dict(lattice_extra="fracture_area = -0.1"), "lattice.fracture_area = -0.1"),
+    (dict(material_extra="sigma_c = -5e5"), "materials.core.sigma_c = -500000.0 Pa"),
+    (dict(material_extra="densification_strain = 0.5"), "materials.core.densification_strain = 0.5: needs"),
+    (dict(material_extra="sigma_c = 5e5\ndensification_strain = 0.01"),
+     "materials.core.densification_strain = 0.01: must be > sigma_c / E"),
     (dict(lattice_extra='voids = [{ box_min = [-1.0, -1.0, -1.0], box_max = [1.0, 1.0, 1.0] }]'), "lattice.voids"),
 ]
 

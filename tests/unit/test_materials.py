@@ -18,6 +18,7 @@ from ldem.model.materials import (
     Material,
     bar_strains,
     calibrate,
+    crushing_strains,
     delta,
     diagonal_area,
     fracture_areas,
@@ -275,3 +276,45 @@ def test_presets_hold_table_1():
     assert (skin.E, skin.nu, skin.rho, skin.Gf) == (7000e6, 0.33, 1300.0, None)
     with pytest.raises(InputError, match="preset"):
         preset("steel")
+
+
+# --- crushing (docs/calibration.md, "Crushing") --------------------------------------------------------
+
+def test_crushing_strains_are_the_bar_strains_of_uniaxial_stress_sigma_c():
+    # Uniaxial stress sigma along z: eps_zz = sigma / E, eps_xx = eps_yy = -nu sigma / E; a
+    # normal bar along z takes eps_zz, a diagonal (1, 1, 1) / sqrt(3) the mean of the three.
+    m = Material("foam", E=28e6, nu=0.30, rho=40.0, Gf=133.0, sigma_p=0.7e6, sigma_c=0.5e6)
+    normal, diagonal = crushing_strains(m)
+    assert normal == pytest.approx(0.5e6 / 28e6, rel=1e-15)
+    assert diagonal == pytest.approx((1.0 - 2 * 0.30) / 3 * 0.5e6 / 28e6, rel=1e-15)
+    # At those strains the stress of a lattice module (eqs. 1-2) is sigma_c: the normal bars
+    # carry E eps_c,n / (1 + nu), the diagonals (4 delta / 3) E eps_c,d / (1 + nu).
+    sigma = m.E * normal / (1 + m.nu) + 4 * delta(m.nu) / 3 * m.E * diagonal / (1 + m.nu)
+    assert sigma == pytest.approx(m.sigma_c, rel=1e-14)
+
+
+def test_crushable_lattice_bars_get_their_kind_strains_and_others_none():
+    from ldem.model.lattice import cubic_lattice
+    from ldem.model.bars import lattice_bars
+
+    foam = Material(**{**preset("core").__dict__, "sigma_c": 0.5e6, "densification_strain": 0.6})
+    lat = cubic_lattice((2, 1, 2), 1e-3)
+    cells = np.array([0, 0, 1, 1])[: lat.n_cells]
+    bars = lattice_bars(lat, cells, (foam, preset("glue")))
+    normal, diagonal = crushing_strains(foam)
+    on = bars.material_id == 0
+    assert np.all(bars.eps_c[on & (bars.kind == 0)] == normal)
+    assert np.all(bars.eps_c[on & (bars.kind == 1)] == diagonal)
+    assert np.all(bars.eps_d[on] == 0.6)
+    assert np.all(np.isinf(bars.eps_c[~on])) and np.all(np.isinf(bars.eps_d[~on]))
+    plain = lattice_bars(lat, cells, (preset("core"), preset("glue")))
+    assert not plain.crushes and plain.eps_c is None
+
+
+def test_crushing_keys_need_each_other_and_a_plateau():
+    with pytest.raises(InputError, match=r"materials.x.densification_strain = 0.5: needs materials.x.sigma_c"):
+        Material("x", E=28e6, nu=0.3, rho=40.0, densification_strain=0.5)
+    with pytest.raises(InputError, match=r"must be > sigma_c / E = 0.01786"):
+        Material("x", E=28e6, nu=0.3, rho=40.0, sigma_c=0.5e6, densification_strain=0.01)
+    with pytest.raises(InputError, match=r"materials.x.sigma_c = 0.0 Pa: must be > 0"):
+        Material("x", E=28e6, nu=0.3, rho=40.0, sigma_c=0.0)

@@ -27,17 +27,19 @@ from ldem.dynamics.timestep import critical_time_step
 from ldem.model import (BoundaryConditions, Box, Constraint, ElementSpec, LatticePart, Material, Parts, Ramp, assemble,
                         cubic_lattice, lattice_bars, preset)
 from ldem.model.boundary import Force, LoadMeasure
+from ldem.model.materials import XPS_SIGMA_C
 from ldem.model.mesh import HexMesh, structured_hex_mesh
 from ldem.model.tie import Tie
 
-ARRAYS = ("x", "v", "eps_hist", "break_step", "c_vel")
+ARRAYS = ("x", "v", "eps_hist", "break_step", "c_vel", "eps_crush")
 WORKS = ("work_external", "work_damping", "work_hourglass_damping")
 
 
-def hybrid_model():
-    """A lattice of 8 x 3 x 2 modules of 1 mm on top of a mesh of 1 mm elements, 8 x 3 x 2."""
+def hybrid_model(sigma_c=None):
+    """A lattice of 8 x 3 x 2 modules of 1 mm on top of a mesh of 1 mm elements, 8 x 3 x 2;
+    sigma_c [Pa]: a crushable core (the press crushes it)."""
     L = 1e-3
-    core = preset("core")
+    core = Material(**{**preset("core").__dict__, "sigma_c": sigma_c})
     lat = cubic_lattice((8, 3, 2), L, origin=(0.0, 0.0, 2 * L))
     bars = lattice_bars(lat, np.zeros(lat.n_cells, np.int64), (core,))
     lines = [np.linspace(0, 8 * L, 9), np.linspace(0, 3 * L, 4), np.linspace(0, 2 * L, 3)]
@@ -100,6 +102,20 @@ def test_driver_is_step_repeated_bit_for_bit(hybrid, n_chunks):
     for name in WORKS + ("step", "t"):
         assert getattr(got, name) == getattr(ref, name), name
     assert peak == ref_peak and peak[0] > 0
+
+
+@pytest.mark.parametrize("n_chunks", [1, 2])
+def test_driver_is_step_repeated_bit_for_bit_with_crushing(n_chunks):
+    model, dt = hybrid_model(sigma_c=XPS_SIGMA_C)
+    assert model.bars.crushes
+    ref, ref_peak = by_steps(model, dt, 900, n_chunks, 2e3)
+    got, peak = by_driver(model, dt, [1, 2, 397, 500], n_chunks, 2e3)
+    assert np.count_nonzero(ref.eps_crush < 0) > 0              # bars crushed within the steps compared
+    for name in ARRAYS:
+        np.testing.assert_array_equal(getattr(got, name), getattr(ref, name), err_msg=name)
+    for name in WORKS + ("step", "t"):
+        assert getattr(got, name) == getattr(ref, name), name
+    assert peak == ref_peak
 
 
 def test_the_motion_does_not_depend_on_the_number_of_chunks(hybrid):

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ldem.kernels.bars import bar_energies
+from ldem.kernels.bars import bar_energies, crushing_energies
 from ldem.kernels.hex8 import hex_energies
 from ldem.kernels.onepoint import point_energies
 
@@ -22,7 +22,8 @@ class State:
 
     x, v : (n_nodes, 3) positions x(t_n) [m] and velocities v(t_n - dt/2) [m/s];
     eps_hist : (n_bars,) history strain of each bar [-]: its residual strain eps_r (residual
-    law) or the largest strain reached kappa (damage law); break_step : (n_bars,) int64, the
+    law) or the largest strain reached kappa (damage law); eps_crush : (n_bars,) compressive
+    plastic strain of each bar [-] (<= 0; 0 unless the bar crushed); break_step : (n_bars,) int64, the
     step at which each bar broke (-1: intact); c_vel : (n_c,) velocity of each constrained DOF
     at t_n - dt/2 [m/s]; step : n; t : t_n [s]; work_external, work_damping,
     work_hourglass_damping : work of the constraints and loads, dissipated by damping, and
@@ -35,6 +36,7 @@ class State:
     eps_hist: np.ndarray
     break_step: np.ndarray
     c_vel: np.ndarray
+    eps_crush: np.ndarray | None = None
     step: int = 0
     t: float = 0.0
     work_external: float = 0.0
@@ -43,7 +45,9 @@ class State:
     work_hourglass_damping: float = 0.0
 
     #: What defines the state (what a checkpoint must hold).
-    ARRAYS = ("x", "v", "eps_hist", "break_step", "c_vel")
+    ARRAYS = ("x", "v", "eps_hist", "break_step", "c_vel", "eps_crush")
+    #: Arrays a checkpoint may lack (written before they existed): their default is taken.
+    OPTIONAL_ARRAYS = ("eps_crush",)
     SCALARS = ("step", "t", "work_external", "work_damping", "initial_energy", "work_hourglass_damping")
 
     @staticmethod
@@ -52,7 +56,12 @@ class State:
         n = model.n_nodes
         n_c = sum(len(model.node_sets[c.node_set]) * len(c.components) for c in model.constraints)
         return State(x=model.X.copy(), v=np.zeros((n, 3)), eps_hist=np.zeros(model.bars.n_bars),
-                     break_step=np.full(model.bars.n_bars, -1, np.int64), c_vel=np.zeros(n_c))
+                     break_step=np.full(model.bars.n_bars, -1, np.int64), c_vel=np.zeros(n_c),
+                     eps_crush=np.zeros(model.bars.n_bars))
+
+    def __post_init__(self):
+        if self.eps_crush is None:   # a state from before crushing existed: no bar crushed
+            self.eps_crush = np.zeros(len(self.eps_hist))
 
 
 def elastic_energies(model, state: State) -> dict:
@@ -61,7 +70,10 @@ def elastic_energies(model, state: State) -> dict:
     one-point hexahedra also their own hourglass energy ``hourglass_one_point_J``."""
     b, h = model.bars, model.hexes
     e_bar, d_frac = (bar_energies(state.x, b.nodes, b.L0, b.EA, b.eps_p, b.eps_u, state.eps_hist, int(b.law))
-                     if b.n_bars else (0.0, 0.0))
+                     if b.n_bars and not b.crushes else (0.0, 0.0))
+    if b.n_bars and b.crushes:
+        e_bar, d_frac, d_crush = crushing_energies(state.x, b.nodes, b.L0, b.EA, b.eps_p, b.eps_u, state.eps_hist,
+                                                   int(b.law), state.eps_crush, b.eps_c, b.eps_d)
     e_hex = e_hg = 0.0
     m, p, q = h.matrix_group, h.point_group, h.modes_group
     if m.n_hex:
@@ -70,6 +82,8 @@ def elastic_energies(model, state: State) -> dict:
         e_q, hg_q = point_energies(state.x, q.nodes, q.type_id, *h.point.energy_args())
         e_hex, e_hg = e_hex + e_q, e_hg + hg_q
     out = dict(elastic_bars_J=e_bar, elastic_hex_J=e_hex, hourglass_J=e_hg, fracture_J=d_frac)
+    if b.n_bars and b.crushes:
+        out["crushing_J"] = d_crush
     if p.n_hex:
         e_point, hg_point = point_energies(state.x, p.nodes, p.type_id, *h.point.energy_args())
         out.update(elastic_hex_J=e_hex + e_point, hourglass_J=e_hg + hg_point, hourglass_one_point_J=hg_point)

@@ -41,9 +41,9 @@ class Workspace:
 
     part : the Partition (node owners, ghost rows, the chunks' bars and elements); the lean bar
     data of the kernels (ldem.kernels.bars, one row per bar and chunk that runs it): ab (r, 3)
-    uint32 extended node ids and row of bar_table (n_kinds, 3) [L0, 1 / L0, EA], rec (r, 2)
-    [eps_u, softening slope], hist (r,) history strain, brk (r,)
-    int32 break step, bar_home (n_bars,) the row that holds each bar's history for the state;
+    uint32 extended node ids and row of bar_table (n_kinds, 5) [L0, 1 / L0, EA, eps_c, eps_d],
+    rec (r, 2) [eps_u, softening slope], hist (r,) history strain, crush (r,) compressive
+    plastic strain ((0,) when no bar crushes), brk (r,) int32 break step, bar_home (n_bars,) the row that holds each bar's history for the state;
     the extended node arrays (n_rows, 3) of ldem.kernels.owned: X_ext, the two buffers of
     positions xa, xb and of velocities va, vb, the forces f and the viscous hourglass forces
     f_hg [N] ((0, 3) without viscous elements); f_ext (n_nodes, 3) [N] (the readable step);
@@ -60,6 +60,7 @@ class Workspace:
     bar_table: np.ndarray
     rec: np.ndarray
     hist: np.ndarray
+    crush: np.ndarray
     brk: np.ndarray
     bar_home: np.ndarray
     X_ext: np.ndarray
@@ -132,7 +133,7 @@ class Workspace:
         return Workspace(
             part=part, ab=np.ascontiguousarray(np.column_stack([bars.nodes, kind[bars.ids]]).astype(np.uint32)),
             bar_table=table, rec=rec[bars.ids], hist=np.zeros(len(bars.ids)),
-            brk=np.full(len(bars.ids), -1, np.int32), bar_home=bar_home, X_ext=extended(model.X, part.ghost_node),
+            crush=np.zeros(len(bars.ids) if model.bars.crushes else 0), brk=np.full(len(bars.ids), -1, np.int32), bar_home=bar_home, X_ext=extended(model.X, part.ghost_node),
             xa=np.zeros((rows, 3)), xb=np.zeros((rows, 3)), va=np.zeros((rows, 3)), vb=np.zeros((rows, 3)),
             f=np.zeros((rows, 3)), f_hg=np.zeros((rows if viscous else 0, 3)), f_ext=np.zeros((n, 3)),
             inv_mass=inv_mass, mass=mass, fixed=fixed,
@@ -166,7 +167,8 @@ class Workspace:
         return self.fd_node, self.fd_comp, self.fd_force, self.fd_ids, self.fd_lo, self.fd_last, self.fd_w
 
     def bars(self, model) -> tuple:
-        return self.ab, self.bar_table, self.rec, self.hist, self.brk, self.part.bars.lo, int(model.bars.law)
+        return (self.ab, self.bar_table, self.rec, self.hist, self.crush, self.brk, self.part.bars.lo,
+                int(model.bars.law))
 
     def matrix_hexes(self, model) -> tuple:
         h, m = model.hexes, self.part.matrix
@@ -185,11 +187,15 @@ class Workspace:
         self.xa[:n] = state.x
         self.va[:n] = state.v
         self.hist[:] = state.eps_hist[self.part.bars.ids]
+        if len(self.crush):
+            self.crush[:] = state.eps_crush[self.part.bars.ids]
         self.brk[:] = state.break_step[self.part.bars.ids]
 
     def save_history(self, state: State) -> None:
         """Copy the lean rows' bar history and break steps back into the state."""
         state.eps_hist[:] = self.hist[self.bar_home]
+        if len(self.crush):
+            state.eps_crush[:] = self.crush[self.bar_home]
         state.break_step[:] = self.brk[self.bar_home]
 
     def save_motion(self, state: State, in_b: bool) -> None:
@@ -225,8 +231,8 @@ def internal_forces(model, state: State, work: Workspace) -> None:
     n = len(w.mass)
     w.xa[n:] = w.xa[gn]                    # the ghost rows (ldem.kernels.owned)
     w.va[n:] = w.va[gn]
-    ab, table, rec, hist, brk, lo, law = w.bars(model)
-    bar_forces(w.xa, ab, table, rec, hist, brk, lo, state.step, law, w.f)
+    ab, table, rec, hist, crush, brk, lo, law = w.bars(model)
+    bar_forces(w.xa, ab, table, rec, hist, crush, brk, lo, state.step, law, w.f)
     hex_forces(w.xa, *w.matrix_hexes(model), w.f)
     point_forces(w.xa, w.va, *w.vector_hexes(model), w.f, w.f_hg)
     w.save_history(state)

@@ -14,8 +14,16 @@ Per bar, with the engineering strain eps = (l - L0) / L0 from the current node p
 The history strain ``eps_hist`` holds eps_r (law 0) or kappa (law 1). The laws are written
 branch-free: a data-dependent if/else was measured 2.3 times slower.
 
+Crushing (a bar with a compressive yield strain eps_c, docs/calibration.md): in compression the
+force is capped at the plateau -EA eps_c, and beyond the densification strain eps_D (total
+compressive strain) the cap follows the elastic line again, s >= min(eps + eps_D, 0) - eps_c.
+Crushing leaves a compressive plastic strain eps_pc <= 0 (``eps_crush``, never increasing); the
+law of tension (either law) acts on the strain measured from it, eps - eps_pc, so that a crushed
+bar unloads and reloads with EA from its crushed length, without a jump of force, and a broken
+bar stays broken. Without crushing (eps_crush of length 0) the kernel runs the plain law.
+
 The force kernel reads per bar 12 bytes of ids (its nodes, and its row of a small table of the
-distinct L0, 1 / L0, EA) and 16 bytes of its own (eps_u and the softening slope
+distinct L0, 1 / L0, EA, eps_c, eps_D) and 16 bytes of its own (eps_u and the softening slope
 eps_p / (eps_u - eps_p): :func:`bar_data`) besides its history, and takes one square root and
 one division per bar (eps = (l - L0) / L0 as (l - L0) x 1 / L0, exactly 0 at the rest
 length; F / l = EA s x 1 / l); NumPy's error model (no zero-division test) keeps the loop
@@ -59,22 +67,76 @@ def _bar_law(eps, h, eps_u, slope, law):
     return s, kappa
 
 
-def bar_data(L0, EA, eps_p, eps_u) -> tuple:
-    """What the force kernel reads, from the bars' L0 [m], EA [N], eps_p, eps_u [-] (n_bars,):
-    (table (n_kinds, 3) [L0, 1 / L0, EA] of the distinct (L0, EA) pairs, kind (n_bars,) uint32
-    each bar's row of the table, rec (n_bars, 2) [eps_u, softening slope eps_p / (eps_u -
-    eps_p)]). A lattice has few distinct pairs (tens), so a bar streams 16 bytes of its own."""
+@nb.njit(cache=True, inline="always")
+def _crush(s, eps, pc, eps_c, eps_d):
+    """(s capped below by the crushing plateau, new compressive plastic strain) of one bar:
+    s from the law at eps - pc; the cap min(eps + eps_d, 0) - eps_c; pc <= 0 only decreases."""
+    cap = min(eps + eps_d, 0.0) - eps_c
+    return max(s, cap), pc + min(s - cap, 0.0)
+
+
+def bar_data(L0, EA, eps_p, eps_u, eps_c=None, eps_d=None) -> tuple:
+    """What the force kernel reads, from the bars' L0 [m], EA [N], eps_p, eps_u [-] and
+    optionally their compressive yield and densification strains eps_c, eps_d [-] (n_bars,;
+    inf: none): (table (n_kinds, 5) [L0, 1 / L0, EA, eps_c, eps_d] of the distinct rows, kind
+    (n_bars,) uint32 each bar's row of the table, rec (n_bars, 2) [eps_u, softening slope
+    eps_p / (eps_u - eps_p)]). A lattice has few distinct rows (tens), so a bar streams 16 bytes
+    of its own."""
     L0, EA, eps_p, eps_u = (np.asarray(a, np.float64) for a in (L0, EA, eps_p, eps_u))
-    key = np.ascontiguousarray(np.column_stack([L0, EA]).reshape(-1, 2)).view(np.complex128).ravel()
-    pairs, kind = np.unique(key, return_inverse=True)          # (L0, EA) as one complex number: fast
-    table = np.ascontiguousarray(np.column_stack([pairs.real, 1.0 / pairs.real, pairs.imag]))
     rec = np.ascontiguousarray(np.column_stack([eps_u, eps_p / (eps_u - eps_p + _TINY)]).reshape(-1, 2))
+    if eps_c is None and eps_d is None:
+        key = np.ascontiguousarray(np.column_stack([L0, EA]).reshape(-1, 2)).view(np.complex128).ravel()
+        pairs, kind = np.unique(key, return_inverse=True)          # (L0, EA) as one complex number: fast
+        inf = np.full(len(pairs), np.inf)
+        table = np.ascontiguousarray(np.column_stack([pairs.real, 1.0 / pairs.real, pairs.imag, inf, inf]))
+        return table, kind.reshape(-1).astype(np.uint32), rec
+    full = lambda a: np.broadcast_to(np.inf if a is None else np.asarray(a, np.float64), L0.shape)  # noqa: E731
+    rows, kind = np.unique(np.column_stack([L0, EA, full(eps_c), full(eps_d)]).reshape(-1, 4), axis=0,
+                           return_inverse=True)
+    table = np.ascontiguousarray(np.column_stack([rows[:, 0], 1.0 / rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3]]))
     return table, kind.reshape(-1).astype(np.uint32), rec
 
 
+@nb.njit(cache=True, inline="always")
+def _add(f, a, b, g, dx, dy, dz):
+    """Add the force g (dx, dy, dz) of a bar [N] to its nodes a (minus) and b (plus)."""
+    f[a, 0] -= g * dx
+    f[a, 1] -= g * dy
+    f[a, 2] -= g * dz
+    f[b, 0] += g * dx
+    f[b, 1] += g * dy
+    f[b, 2] += g * dz
+
+
 @nb.njit(cache=True, fastmath=_FM, error_model="numpy")
-def _bar_range(x, ab, table, rec, hist, brk, step, law, lo, hi, f):
-    """Bars lo:hi of the lean arrays: ab (n, 3) [node a, node b, row of ``table``]."""
+def _crush_range(x, ab, table, rec, hist, crush, brk, step, law, lo, hi, f):
+    """:func:`_bar_range` with the compressive cap (module docstring): a loop of its own, so
+    that the plain law runs without it."""
+    for j in range(lo, hi):
+        a, b, k = ab[j, 0], ab[j, 1], ab[j, 2]
+        dx = x[b, 0] - x[a, 0]
+        dy = x[b, 1] - x[a, 1]
+        dz = x[b, 2] - x[a, 2]
+        length = np.sqrt(dx * dx + dy * dy + dz * dz)
+        inv = 1.0 / length
+        eps_u = rec[j, 0]
+        eps = (length - table[k, 0]) * table[k, 1]
+        pc = crush[j]
+        s, h = _bar_law(eps - pc, hist[j], eps_u, rec[j, 1], law)
+        s, crush[j] = _crush(s, eps, pc, table[k, 3], table[k, 4])
+        hist[j] = h
+        if h >= eps_u and brk[j] < 0:
+            brk[j] = step
+        _add(f, a, b, table[k, 2] * s * inv, dx, dy, dz)
+
+
+@nb.njit(cache=True, fastmath=_FM, error_model="numpy")
+def _bar_range(x, ab, table, rec, hist, crush, brk, step, law, lo, hi, f):
+    """Bars lo:hi of the lean arrays: ab (n, 3) [node a, node b, row of ``table``]; crush:
+    the compressive plastic strains (n,), or (0,) for the plain law."""
+    if crush.shape[0] > 0:
+        _crush_range(x, ab, table, rec, hist, crush, brk, step, law, lo, hi, f)
+        return
     for j in range(lo, hi):
         a, b, k = ab[j, 0], ab[j, 1], ab[j, 2]
         dx = x[b, 0] - x[a, 0]
@@ -87,34 +149,54 @@ def _bar_range(x, ab, table, rec, hist, brk, step, law, lo, hi, f):
         hist[j] = h
         if h >= eps_u and brk[j] < 0:
             brk[j] = step
-        g = table[k, 2] * s * inv
-        f[a, 0] -= g * dx
-        f[a, 1] -= g * dy
-        f[a, 2] -= g * dz
-        f[b, 0] += g * dx
-        f[b, 1] += g * dy
-        f[b, 2] += g * dz
+        _add(f, a, b, table[k, 2] * s * inv, dx, dy, dz)
 
 
 @nb.njit(cache=True)
-def bar_chunk(x, ab, table, rec, hist, brk, lo, step, law, c, f):
+def bar_chunk(x, ab, table, rec, hist, crush, brk, lo, step, law, c, f):
     """Add the forces of chunk c's bars into f and advance their history (ldem.kernels.owned)."""
-    _bar_range(x, ab, table, rec, hist, brk, step, law, lo[c], lo[c + 1], f)
+    _bar_range(x, ab, table, rec, hist, crush, brk, step, law, lo[c], lo[c + 1], f)
 
 
 @nb.njit(cache=True, parallel=True)
-def bar_forces(x, ab, table, rec, hist, brk, lo, step, law, f):
+def bar_forces(x, ab, table, rec, hist, crush, brk, lo, step, law, f):
     """Add the internal forces of all bars and advance their history strain.
 
     x : (n_rows, 3) current positions [m], extended rows (ldem.kernels.owned: nodes, then the
     chunks' ghost rows, filled); ab : (n, 3) uint32 per bar of each chunk its two extended
     node ids and its row of ``table``, lo : (n_chunks + 1,) int64 the chunks' row ranges;
     table, rec : (:func:`bar_data`, rec's rows as ab's); hist : (n,) history strain, eps_r
-    (law 0) or kappa (law 1), updated; brk : (n,) int32, set to ``step`` when a bar breaks
-    (-1 before); law : 0 residual, 1 damage; f : (n_rows, 3) internal force [N], added to.
+    (law 0) or kappa (law 1), updated; crush : (n,) compressive plastic strain eps_pc <= 0,
+    updated, or (0,) when no bar crushes (the plain law); brk : (n,) int32, set to ``step``
+    when a bar breaks (-1 before); law : 0 residual, 1 damage; f : (n_rows, 3) internal force [N], added to.
     """
     for c in nb.prange(lo.shape[0] - 1):
-        bar_chunk(x, ab, table, rec, hist, brk, lo, step, law, c, f)
+        bar_chunk(x, ab, table, rec, hist, crush, brk, lo, step, law, c, f)
+
+
+@nb.njit(cache=True, inline="always")
+def _strain(x, a, b, L0):
+    """Engineering strain (l - L0) / L0 of the bar from node a to node b [-]."""
+    dx = x[b, 0] - x[a, 0]
+    dy = x[b, 1] - x[a, 1]
+    dz = x[b, 2] - x[a, 2]
+    return (np.sqrt(dx * dx + dy * dy + dz * dz) - L0) / L0
+
+
+@nb.njit(cache=True, inline="always")
+def _energy(eps, ep, eu, h, law, EA, L0):
+    """(s, elastic, dissipated [J]) of one bar at strain eps with history h (bar_energies)."""
+    if law == RESIDUAL:
+        s = min(eps - h, _envelope(eps, ep, eu))
+        r = max(h, 0.0)
+        return s, 0.5 * EA * L0 * s * s, 0.5 * EA * L0 * ep * r * (2.0 - r / eu)
+    kappa = max(h, 0.0)
+    ratio = min(_envelope(kappa, ep, eu) / max(kappa, _TINY), 1.0)
+    s = eps * (ratio if eps > 0.0 else 1.0)
+    k = min(kappa, eu)
+    area = 0.5 * k * k if k <= ep else 0.5 * ep * ep + 0.5 * (k - ep) * (ep + _envelope(k, ep, eu))
+    # recoverable energy: along the secant to the origin
+    return s, 0.5 * EA * L0 * s * eps, EA * L0 * (area - 0.5 * k * _envelope(k, ep, eu))
 
 
 @nb.njit(cache=True)
@@ -129,23 +211,32 @@ def bar_energies(x, bars, L0, EA, eps_p, eps_u, eps_hist, law):
     elastic = 0.0
     dissipated = 0.0
     for i in range(bars.shape[0]):
-        a, b = bars[i, 0], bars[i, 1]
-        dx = x[b, 0] - x[a, 0]
-        dy = x[b, 1] - x[a, 1]
-        dz = x[b, 2] - x[a, 2]
-        eps = (np.sqrt(dx * dx + dy * dy + dz * dz) - L0[i]) / L0[i]
-        ep, eu, h = eps_p[i], eps_u[i], eps_hist[i]
-        if law == RESIDUAL:
-            s = min(eps - h, _envelope(eps, ep, eu))
-            r = max(h, 0.0)
-            dissipated += 0.5 * EA[i] * L0[i] * ep * r * (2.0 - r / eu)
-        else:
-            kappa = max(h, 0.0)
-            ratio = min(_envelope(kappa, ep, eu) / max(kappa, _TINY), 1.0)
-            s = eps * (ratio if eps > 0.0 else 1.0)
-            k = min(kappa, eu)
-            area = 0.5 * k * k if k <= ep else 0.5 * ep * ep + 0.5 * (k - ep) * (ep + _envelope(k, ep, eu))
-            dissipated += EA[i] * L0[i] * (area - 0.5 * k * _envelope(k, ep, eu))
-        # recoverable energy: unloading along EA (law 0) or along the secant to the origin (law 1)
-        elastic += 0.5 * EA[i] * L0[i] * s * (s if law == RESIDUAL else eps)
+        eps = _strain(x, bars[i, 0], bars[i, 1], L0[i])
+        _, e, d = _energy(eps, eps_p[i], eps_u[i], eps_hist[i], law, EA[i], L0[i])
+        elastic += e
+        dissipated += d
     return elastic, dissipated
+
+
+@nb.njit(cache=True)
+def crushing_energies(x, bars, L0, EA, eps_p, eps_u, eps_hist, law, eps_crush, eps_c, eps_d):
+    """(elastic, dissipated by fracture, dissipated by crushing) energy of all bars [J] with
+    the compressive cap (module docstring): :func:`bar_energies` at eps - eps_pc, the elastic
+    energy of a crushed bar 0.5 EA s^2 L0 (it unloads with EA), and the work of the plateau
+    force on the plastic shortening, EA L0 eps_c (-eps_pc) (exact while the bar crushes on the
+    plateau, eps > -eps_d). eps_crush, eps_c, eps_d : (n_bars,) [-]."""
+    elastic = 0.0
+    fracture = 0.0
+    crushing = 0.0
+    for i in range(bars.shape[0]):
+        eps = _strain(x, bars[i, 0], bars[i, 1], L0[i])
+        pc = eps_crush[i]
+        s, e, d = _energy(eps - pc, eps_p[i], eps_u[i], eps_hist[i], law, EA[i], L0[i])
+        s = max(s, min(eps + eps_d[i], 0.0) - eps_c[i])
+        if s < 0.0:
+            e = 0.5 * EA[i] * L0[i] * s * s   # compression unloads with EA under either law
+        elastic += e
+        fracture += d
+        if pc < 0.0:
+            crushing += EA[i] * L0[i] * eps_c[i] * (-pc)
+    return elastic, fracture, crushing

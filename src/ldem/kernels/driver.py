@@ -51,7 +51,7 @@ def advance_steps(first, n, dt, alpha, xa, xb, va, vb, bufs, nodes, ghosts, bars
     in (xa, va), 1 when it is in (xb, vb).
 
     bufs = (f, f_hg), nodes, ghosts, cons, loads : as ldem.kernels.integrate.update_chunk;
-    bars = (ab, table, rec, hist, brk, lo, law) (ldem.kernels.bars.bar_forces); mhex = (X, nodes, lo,
+    bars = (ab, table, rec, hist, crush, brk, lo, law) (ldem.kernels.bars.bar_forces); mhex = (X, nodes, lo,
     type, K, dNdX) (ldem.kernels.hex8.hex_forces, X extended); phex = (nodes, lo, type, b,
     gamma, beta, affine, volume, Kq, cq, moduli, hg_kind) (ldem.kernels.onepoint.point_forces);
     reaction (n_groups,) [N]; group_u (n, n_groups) prescribed displacements at the end of each
@@ -62,7 +62,7 @@ def advance_steps(first, n, dt, alpha, xa, xb, va, vb, bufs, nodes, ghosts, bars
     time of the peak] added to / updated.
     """
     f, f_hg = bufs
-    ab, table, rec, hist, brk, bar_lo, law = bars
+    ab, table, rec, hist, crush, brk, bar_lo, law = bars
     X, m_nodes, m_lo, m_type, K, dNdX = mhex
     p_nodes, p_lo, p_type, pb, pgamma, pbeta, paffine, pvolume, pKq, pcq, pmoduli, pkind = phex
     fd_node, fd_comp, fd_force, fd_ids, fd_lo, fd_last, fd_w = loads
@@ -81,7 +81,7 @@ def advance_steps(first, n, dt, alpha, xa, xb, va, vb, bufs, nodes, ghosts, bars
             fill_ghosts(xi, ghost_node, ghost_lo, n_nodes, c)
             if viscous:
                 fill_ghosts(vi, ghost_node, ghost_lo, n_nodes, c)
-            bar_chunk(xi, ab, table, rec, hist, brk, bar_lo, step, law, c, f)
+            bar_chunk(xi, ab, table, rec, hist, crush, brk, bar_lo, step, law, c, f)
             hex_chunk(xi, X, m_nodes, m_lo, m_type, K, dNdX, c, f)
             point_chunk(xi, vi, p_nodes, p_lo, p_type, pb, pgamma, pbeta, paffine, pvolume, pKq, pcq, pmoduli, pkind,
                         c, f, f_hg)

@@ -26,12 +26,15 @@ def envelope_ref(eps, eps_p, eps_u):
     return np.where(eps <= eps_p, eps, np.where(eps < eps_u, soft, 0.0))
 
 
-def bar_forces_ref(x, bars, L0, EA, eps_p, eps_u, eps_hist, law):
+def bar_forces_ref(x, bars, L0, EA, eps_p, eps_u, eps_hist, law, eps_crush=None, eps_c=None, eps_d=None):
     """Reference of :func:`ldem.kernels.bars.bar_forces` on model-order arrays: (f (n_nodes, 3) [N],
-    new eps_hist)."""
+    new eps_hist), and with crushing (eps_crush, eps_c, eps_d (n_bars,) [-]) also the new
+    eps_crush: the law at the strain from the crushed length, s capped below by
+    min(eps + eps_d, 0) - eps_c, the plastic strain lowered by what the cap took."""
     d = x[bars[:, 1]] - x[bars[:, 0]]
     length = np.linalg.norm(d, axis=1)
-    eps = (length - L0) / L0
+    eps_total = (length - L0) / L0
+    eps = eps_total - (eps_crush if eps_crush is not None else 0.0)
     if law == RESIDUAL:
         trial = eps - eps_hist
         env = np.where(eps < 0, eps, envelope_ref(eps, eps_p, eps_u))
@@ -42,11 +45,15 @@ def bar_forces_ref(x, bars, L0, EA, eps_p, eps_u, eps_hist, law):
         ratio = np.where(kappa > eps_p, envelope_ref(kappa, eps_p, eps_u) / np.maximum(kappa, _TINY), 1.0)
         s = np.where(eps > 0, eps * ratio, eps)
         new = kappa
+    if eps_crush is not None:
+        cap = np.minimum(eps_total + eps_d, 0.0) - eps_c
+        crushed = eps_crush + np.minimum(s - cap, 0.0)
+        s = np.maximum(s, cap)
     g = (EA * s / length)[:, None] * d
     f = np.zeros_like(x)
     np.add.at(f, bars[:, 0], -g)
     np.add.at(f, bars[:, 1], g)
-    return f, new
+    return (f, new) if eps_crush is None else (f, new, crushed)
 
 
 # --- hexahedra -----------------------------------------------------------------------------

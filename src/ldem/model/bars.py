@@ -2,7 +2,9 @@
 
 A bar takes the material of the weakest module that shares it (the largest 1 / eps_p), the
 axial stiffness EA of its modules (edges in parallel, centre links in series, eqs. 1-2) and
-the strains eps_p, eps_u of eqs. 12-13 from its own G_f (a random field, or the mean).
+the strains eps_p, eps_u of eqs. 12-13 from its own G_f (a random field, or the mean), and,
+when its material has a crushing stress sigma_c, the compressive yield strain eps_c of its kind
+(ldem.model.materials.crushing_strains) and the densification strain of its material.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import numpy as np
 
 from ldem.kernels.bars import bar_data
 from ldem.model.lattice import Lattice
-from ldem.model.materials import DIAGONAL, NU_RANGE, BarLaw, bar_strains, calibrate
+from ldem.model.materials import DIAGONAL, NU_RANGE, BarLaw, bar_strains, calibrate, crushing_strains
 
 log = logging.getLogger(__name__)
 
@@ -26,7 +28,9 @@ class BarSet:
 
     nodes (n_bars, 2) int64 node ids; L0 [m], EA [N], eps_p, eps_u [-] each (n_bars,);
     kind (n_bars,) int8 (0 normal, 1 diagonal); material_id (n_bars,) int32 (the governing
-    material); Gf (n_bars,) [J/m^2] the fracture energy of each bar; law: the bar law.
+    material); Gf (n_bars,) [J/m^2] the fracture energy of each bar; law: the bar law;
+    eps_c, eps_d (n_bars,) [-] the compressive yield and densification strains (inf: none),
+    or None when no bar crushes (the law is linear in compression).
     """
 
     nodes: np.ndarray
@@ -38,10 +42,17 @@ class BarSet:
     material_id: np.ndarray
     Gf: np.ndarray
     law: BarLaw = BarLaw.RESIDUAL
+    eps_c: np.ndarray | None = None
+    eps_d: np.ndarray | None = None
 
     @property
     def n_bars(self) -> int:
         return len(self.nodes)
+
+    @property
+    def crushes(self) -> bool:
+        """True when some bar has a compressive plateau (the kernel then keeps eps_crush)."""
+        return self.eps_c is not None
 
     @staticmethod
     def empty() -> "BarSet":
@@ -49,9 +60,9 @@ class BarSet:
         return BarSet(np.zeros((0, 2), np.int64), z, z, z, z, np.zeros(0, np.int8), np.zeros(0, np.int32), z)
 
     def kernel_data(self) -> tuple:
-        """What the force kernel reads (ldem.kernels.bars.bar_data): (table (n_kinds, 3),
+        """What the force kernel reads (ldem.kernels.bars.bar_data): (table (n_kinds, 5),
         kind (n_bars,) uint32, rec (n_bars, 2))."""
-        return bar_data(self.L0, self.EA, self.eps_p, self.eps_u)
+        return bar_data(self.L0, self.EA, self.eps_p, self.eps_u, self.eps_c, self.eps_d)
 
     def rupture_energy(self) -> np.ndarray:
         """Energy each bar dissipates when taken to rupture, 0.5 EA eps_p eps_u L0 [J] (eq. 6)."""
@@ -99,14 +110,22 @@ def lattice_bars(lattice: Lattice, cell_material, materials, gf_of_bar=None,
     eps_u = np.empty(lattice.n_bars)
     mid = lattice.midpoints()
     diag = lattice.bar_kind == DIAGONAL
+    crushes = any(materials[i].sigma_c is not None for i in cals)
+    eps_c = np.full(lattice.n_bars, np.inf) if crushes else None
+    eps_d = np.full(lattice.n_bars, np.inf) if crushes else None
     for i, cal in cals.items():
         sel = mat == i
         Gf[sel] = gf_of_bar(i, mid[sel]) if gf_of_bar is not None else materials[i].Gf
         ratio = np.where(diag[sel], cal.area_ratio_diagonal, cal.area_ratio_normal)
         eps_p[sel], eps_u[sel] = bar_strains(Gf[sel], cal.d_eq, materials[i].E, ratio, lattice.rest_length[sel])
+        if crushes and materials[i].sigma_c is not None:
+            normal, diagonal = crushing_strains(materials[i])
+            eps_c[sel] = np.where(diag[sel], diagonal, normal)
+            if materials[i].densification_strain is not None:
+                eps_d[sel] = materials[i].densification_strain
     return BarSet(nodes=lattice.bars.copy(), L0=lattice.rest_length.copy(), EA=EA, eps_p=eps_p,
                   eps_u=eps_u, kind=lattice.bar_kind.copy(), material_id=mat.astype(np.int32),
-                  Gf=Gf, law=BarLaw(law))
+                  Gf=Gf, law=BarLaw(law), eps_c=eps_c, eps_d=eps_d)
 
 
 def field_seed(seed: int, material_name: str) -> int:

@@ -14,6 +14,13 @@ ultimate strain eps_u (eq. 13)::
 with the equivalent length d_eq = s^2 R_e (eq. 16), s = K_c / (sigma_p sqrt(R_e)) (eq. 15)
 and K_c = sqrt(G_f E). See docs/calibration.md for the two conventions of the equivalent
 fracture area A*_i and how each compares with the paper's numbers.
+
+A crushable material (a crushing stress sigma_c; not in the paper, whose law is linear in
+compression) gives its bars a compressive plateau at the yield strains of
+:func:`crushing_strains`, chosen so that every bar that a uniaxial stress along a lattice axis
+shortens reaches its plateau at that stress sigma_c (docs/calibration.md, "Crushing")::
+
+    eps_c,n = sigma_c / E,    eps_c,d = (1 - 2 nu) sigma_c / (3 E)
 """
 
 from __future__ import annotations
@@ -74,6 +81,12 @@ class Material:
         Equivalent length [m], given directly instead of sigma_p (eq. 11).
     Kc : float, optional
         Fracture toughness [Pa m^0.5]; default sqrt(G_f E).
+    sigma_c : float, optional
+        Crushing stress [Pa]: the plateau of uniaxial compression (lattice bars,
+        :func:`crushing_strains`); None: linear in compression (the paper's law).
+    densification_strain : float, optional
+        Compressive bar strain [-] beyond which a crushed bar stiffens again with EA
+        (densification); None: the plateau has no end. Needs sigma_c.
     """
 
     name: str
@@ -85,6 +98,8 @@ class Material:
     Re: float | None = None
     d_eq: float | None = None
     Kc: float | None = None
+    sigma_c: float | None = None
+    densification_strain: float | None = None
 
     def __post_init__(self):
         problems = material_problems(self)
@@ -123,10 +138,38 @@ def material_problems(m: Material) -> list[str]:
     positive("Re", "m", "characteristic size of the structure", optional=True)
     positive("d_eq", "m", "equivalent length", optional=True)
     positive("Kc", "Pa m^0.5", "fracture toughness", optional=True)
+    positive("sigma_c", "Pa", "crushing stress", optional=True)
+    out += crushing_problems(m, key)
     if m.Gf is not None and m.sigma_p is None and m.d_eq is None:
         out.append(f"{key}.sigma_p = None Pa: required when Gf is given and d_eq is not "
                    f"(tensile strength; or give {key}.d_eq [m] directly)")
     return out
+
+
+def crushing_problems(m: Material, key: str) -> list[str]:
+    """The problems of the crushing keys (sigma_c, densification_strain) of a material."""
+    d = m.densification_strain
+    if d is None:
+        return []
+    if m.sigma_c is None:
+        return [f"{key}.densification_strain = {d}: needs {key}.sigma_c [Pa] (densification ends the "
+                "crushing plateau)"]
+    if not (np.isfinite(d) and 0.0 < d < 1.0):
+        return [f"{key}.densification_strain = {d}: must be in (0, 1) (compressive bar strain where "
+                "densification begins)"]
+    if m.sigma_c is not None and np.isfinite(m.sigma_c) and m.sigma_c > 0 and d <= m.sigma_c / m.E:
+        return [f"{key}.densification_strain = {d}: must be > sigma_c / E = {m.sigma_c / m.E:.4g} (the "
+                "yield strain of the normal bars), or the plateau would be empty"]
+    return []
+
+
+def crushing_strains(m: Material) -> tuple[float, float]:
+    """Compressive yield strains (eps_c normal, eps_c diagonal) [-] of the bars of a material
+    with crushing stress sigma_c: the strains of the two bar kinds in uniaxial stress sigma_c
+    along a lattice axis, sigma_c / E and (1 - 2 nu) sigma_c / (3 E), so that all bars that
+    the load shortens reach their plateau together and the plateau stress is sigma_c
+    (docs/calibration.md, "Crushing")."""
+    return m.sigma_c / m.E, (1.0 - 2.0 * m.nu) * m.sigma_c / (3.0 * m.E)
 
 
 @dataclass(frozen=True)
@@ -284,11 +327,23 @@ def calibrate(material: Material, spacing: float, fracture_area: str | float = "
 
 #: The paper's Table 1 (Section 4.2). R_e = d_eq / s^2 from the paper's Section 5.1.2
 #: (core 10 mm, glue 3.78 mm); it only sets s, since d_eq = K_c^2 / sigma_p^2.
+#: The core is linear in compression, as in the paper; ``sigma_c`` in its config table makes
+#: it crushable (XPS_SIGMA_C below is the data-sheet value for it).
 PRESETS = {
     "core": dict(E=28e6, nu=0.30, rho=40.0, Gf=133.0, sigma_p=0.7e6, Re=0.010),
     "glue": dict(E=162e6, nu=0.25, rho=1500.0, Gf=3324.0, sigma_p=13e6, Re=0.00378),
     "skin": dict(E=7000e6, nu=0.33, rho=1300.0),
 }
+
+
+#: Crushing stress of XPS for the "core" preset [Pa], to set as ``sigma_c`` (not a default).
+#: XPS boards are classed by their compressive stress at 10 % strain, CS(10\Y), EN 826 (EN 13164);
+#: for XPS the yield comes before 10 %, so CS(10) is the plateau. RAVATHERM XPS X 300, X 500,
+#: X 700 (Ravago Building Solutions data sheets): CS(10\Y) = 300, 500, 700 kPa with elastic
+#: moduli 15-20, 20-25 and 20-25 MPa. 0.5 MPa is the grade whose modulus is nearest to the
+#: core's E = 28 MPa (Table 1); the documented range is 0.3-0.7 MPa (docs/calibration.md).
+XPS_SIGMA_C = 0.5e6
+XPS_SIGMA_C_RANGE = (0.3e6, 0.7e6)
 
 
 def preset(name: str) -> Material:

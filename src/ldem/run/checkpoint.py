@@ -152,7 +152,8 @@ def load_checkpoint(path) -> Checkpoint:
             if meta.get("format") != FORMAT:
                 raise InputError([f"checkpoint {str(path)!r}: format = {meta.get('format')!r}, this ldem reads "
                                   f"format {FORMAT}; rerun without --resume"])
-            arrays = {k: np.array(z[f"array__{k}"]) for k in State.ARRAYS}
+            arrays = {k: np.array(z[f"array__{k}"]) for k in State.ARRAYS
+                      if k not in State.OPTIONAL_ARRAYS or f"array__{k}" in z.files}
             scalars = {k: z[f"scalar__{k}"].item() for k in (*State.SCALARS, *Watch.SCALARS)}
             observers = {}
             for name in z.files:
