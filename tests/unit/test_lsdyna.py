@@ -35,7 +35,7 @@ from ldem.kernels.reference import envelope_ref
 from ldem.model import (BarSet, BoundaryConditions, Box, Constraint, Gauge, HexSet, LatticePart, LoadMeasure,
                         Model, Parts, Ramp, Tie, assemble, lattice_bars)
 from ldem.model.lattice import cubic_lattice
-from ldem.model.materials import preset
+from ldem.model.materials import Material, preset
 from ldem.model.mesh import lumped_masses, structured_hex_mesh
 from ldem.run.execute import prepare
 from tests.support import lsdyna_reader as rd
@@ -47,8 +47,8 @@ N_CLASSES = 4
 R9, R13 = 1e-8, 1e-11  # relative precision of 9 and 13 written significant digits (with margin)
 
 
-def small_model(hexes=True, law=0) -> Model:
-    core, skin = preset("core"), preset("skin")
+def small_model(hexes=True, law=0, sigma_c=None) -> Model:
+    core, skin = Material(**{**preset("core").__dict__, "sigma_c": sigma_c}), preset("skin")
     mats = [core, skin]
     lat = cubic_lattice((3, 2, 2), 1e-3)
     gf = lambda i, p: mats[i].Gf * (1.0 + 0.3 * np.sin(2e3 * p[:, 0] + 3e3 * p[:, 1] + 5e3 * p[:, 2]))  # noqa: E731
@@ -433,6 +433,14 @@ def test_mass_scaling_gives_dt2ms(model, tmp_path):
     (ts,) = kwds(pydyna(text), "CONTROL", "TIMESTEP")
     assert ts.dt2ms < 0 and ts.tssfac * -ts.dt2ms * 1e-3 == pytest.approx(5e-7, rel=2e-4)
     assert len(report["warnings"]) == 1 and "8 hexahedra" in report["warnings"][0]
+
+
+def test_a_crushable_lattice_is_written_with_a_warning_naming_what_the_deck_lacks(tmp_path):
+    text, report = export(small_model(hexes=False, sigma_c=0.5e6), tmp_path)
+    pydyna(text)
+    (w,) = report["warnings"]
+    assert "materials ['core'] crush in compression" in w and "linear in compression" in w
+    assert "crush in compression" in next(line for line in text.splitlines() if line.startswith("$ warning:"))
 
 
 CONFIG = tension_toml(displacement="4.0e-4", duration="1e-3", rise_time="1e-4", t_end="1e-3",

@@ -1,5 +1,7 @@
 """Sandwich scenario build options."""
 
+import numpy as np
+
 from ldem.scenarios.sandwich import build, parse_params
 
 SMALL = dict(type="sandwich_bending", geometry=dict(length=0.5, span=0.45),
@@ -27,3 +29,11 @@ def test_an_inside_out_hexahedron_stops_the_run_and_is_named():
     row = dict(step=100, time_s=1e-3, energy_error=0.0)
     with pytest.raises(InstabilityError, match=rf"{len(bad)} hexahedra turned inside out .* by step 100 .* first hexahedron {bad[0]} \((core|skin)"):
         _check_stability(row, state, SolverSettings(t_end=1.0), model)
+
+
+def test_the_core_sigma_c_makes_the_core_bars_crushable():
+    params = {**SMALL, "lattice": {**SMALL["lattice"], "enabled": True}, "materials": {"core": {"sigma_c": 0.5e6}}}
+    bars = build(parse_params(params)).model.bars
+    assert bars.crushes
+    assert np.isfinite(bars.eps_c).any()
+    assert not build(parse_params({**SMALL, "lattice": {**SMALL["lattice"], "enabled": True}})).model.bars.crushes

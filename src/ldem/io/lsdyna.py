@@ -409,6 +409,11 @@ def _report(model, settings, dt, u, sc, m_lat, lcint, ms) -> dict:
         if n_low:
             warnings.append(f"{n_low} hexahedra have a stable step below mass_scaling_dt = {ms:.4g} s from their "
                             "density alone: LS-DYNA's DT2MS adds mass to them on top of the nodal masses written")
+    crush = [m.name for m in model.materials if m.sigma_c is not None]
+    if model.bars.crushes and crush:
+        n_crush = int(np.count_nonzero(np.isfinite(model.bars.eps_c)))
+        warnings.append(f"{n_crush} bars of materials {crush} crush in compression (sigma_c) in ldem; the bar curves "
+                        "of this deck are linear in compression, and its hexahedra elastic")
     return dict(
         units=u.name, unit_labels=u.header(), n_nodes=model.n_nodes, n_bars=model.bars.n_bars,
         n_hex=model.hexes.n_hex, n_masses=int(np.count_nonzero(m_lat > 0)),

@@ -10,6 +10,7 @@ through it.
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -20,6 +21,8 @@ from ldem.model.boundary import BoundaryConditions, Box, Constraint, Force, Load
 from ldem.model.elements import HexSet, hex_set
 from ldem.model.mesh import HexMesh, lumped_masses
 from ldem.model.tie import Tie, check_tie, merge_coincident
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True, eq=False)
@@ -128,6 +131,10 @@ def assemble(parts: Parts, tie: Tie = Tie(), bcs: BoundaryConditions = BoundaryC
         if missing:
             raise InputError([f"mesh materials {missing}: not among the model's materials {sorted(index)}"])
         material_id = np.array([index[n] for n in mesh.material_names], np.int32)[mesh.material_id]
+        crushable = sorted({n for n in mesh.material_names if mats[index[n]].sigma_c is not None})
+        if crushable:
+            log.warning("materials %s: sigma_c makes the lattice bars crushable; their hexahedra stay linear "
+                        "elastic in compression", crushable)
         X, map_mesh, n_tied = merge_coincident(lat.X, mesh.X, tie.tolerance)
         mass = np.zeros(len(X))
         mass[:len(lat.X)] += lat.mass
