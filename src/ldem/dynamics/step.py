@@ -43,7 +43,8 @@ class Workspace:
     data of the kernels (ldem.kernels.bars, one row per bar and chunk that runs it): ab (r, 3)
     uint32 extended node ids and row of bar_table (n_kinds, 5) [L0, 1 / L0, EA, eps_c, eps_d],
     rec (r, 2) [eps_u, softening slope], hist (r,) history strain, crush (r,) compressive
-    plastic strain ((0,) when no bar crushes), brk (r,) int32 break step, bar_home (n_bars,) the row that holds each bar's history for the state;
+    plastic strain ((0,) when no bar crushes), brk (r,) int32 break step, bar_home (n_bars,)
+    the row that holds each bar's history for the state;
     the extended node arrays (n_rows, 3) of ldem.kernels.owned: X_ext, the two buffers of
     positions xa, xb and of velocities va, vb, the forces f and the viscous hourglass forces
     f_hg [N] ((0, 3) without viscous elements); f_ext (n_nodes, 3) [N] (the readable step);
@@ -133,7 +134,8 @@ class Workspace:
         return Workspace(
             part=part, ab=np.ascontiguousarray(np.column_stack([bars.nodes, kind[bars.ids]]).astype(np.uint32)),
             bar_table=table, rec=rec[bars.ids], hist=np.zeros(len(bars.ids)),
-            crush=np.zeros(len(bars.ids) if model.bars.crushes else 0), brk=np.full(len(bars.ids), -1, np.int32), bar_home=bar_home, X_ext=extended(model.X, part.ghost_node),
+            crush=np.zeros(len(bars.ids) if model.bars.crushes else 0), brk=np.full(len(bars.ids), -1, np.int32),
+            bar_home=bar_home, X_ext=extended(model.X, part.ghost_node),
             xa=np.zeros((rows, 3)), xb=np.zeros((rows, 3)), va=np.zeros((rows, 3)), vb=np.zeros((rows, 3)),
             f=np.zeros((rows, 3)), f_hg=np.zeros((rows if viscous else 0, 3)), f_ext=np.zeros((n, 3)),
             inv_mass=inv_mass, mass=mass, fixed=fixed,
