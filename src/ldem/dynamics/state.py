@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ldem.kernels.bars import bar_energies
+from ldem.kernels.bars import bar_energies, crushing_energies
 from ldem.kernels.hex8 import hex_energies
 from ldem.kernels.onepoint import point_energies
 
@@ -23,7 +23,8 @@ class State:
 
     x, v : (n_nodes, 3) positions x(t_n) [m] and velocities v(t_n - dt/2) [m/s];
     eps_hist : (n_bars,) history strain of each bar [-]: its residual strain eps_r (residual
-    law) or the largest strain reached kappa (damage law); break_step : (n_bars,) int64, the
+    law) or the largest strain reached kappa (damage law); eps_crush : (n_bars,) compressive
+    plastic strain of each bar [-] (<= 0; 0 unless the bar crushed); break_step : (n_bars,) int64, the
     step at which each bar broke (-1: intact); c_vel : (n_c,) velocity of each constrained DOF
     at t_n - dt/2 [m/s]; theta : (n_bodies,) angle of each rigid body [rad]; anchor : (n_cn, 4)
     the friction stick points of the contact nodes, body after body (ldem.kernels.contact:
@@ -41,6 +42,7 @@ class State:
     c_vel: np.ndarray
     theta: np.ndarray = field(default_factory=lambda: np.zeros(0))
     anchor: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
+    eps_crush: np.ndarray | None = None
     step: int = 0
     t: float = 0.0
     work_external: float = 0.0
@@ -50,7 +52,9 @@ class State:
     work_friction: float = 0.0
 
     #: What defines the state (what a checkpoint must hold).
-    ARRAYS = ("x", "v", "eps_hist", "break_step", "c_vel", "theta", "anchor")
+    ARRAYS = ("x", "v", "eps_hist", "break_step", "c_vel", "theta", "anchor", "eps_crush")
+    #: Arrays a checkpoint may lack (written before they existed): their default is taken.
+    OPTIONAL_ARRAYS = ("eps_crush",)
     SCALARS = ("step", "t", "work_external", "work_damping", "initial_energy", "work_hourglass_damping",
                "work_friction")
 
@@ -63,7 +67,12 @@ class State:
         n_cn = sum(len(c.node_ids) for c in contacts)
         return State(x=model.X.copy(), v=np.zeros((n, 3)), eps_hist=np.zeros(model.bars.n_bars),
                      break_step=np.full(model.bars.n_bars, -1, np.int64), c_vel=np.zeros(n_c),
-                     theta=np.array([c.body.angle for c in contacts], np.float64), anchor=np.zeros((n_cn, 4)))
+                     theta=np.array([c.body.angle for c in contacts], np.float64), anchor=np.zeros((n_cn, 4)),
+                     eps_crush=np.zeros(model.bars.n_bars))
+
+    def __post_init__(self):
+        if self.eps_crush is None:   # a state from before crushing existed: no bar crushed
+            self.eps_crush = np.zeros(len(self.eps_hist))
 
 
 def elastic_energies(model, state: State) -> dict:
@@ -72,7 +81,10 @@ def elastic_energies(model, state: State) -> dict:
     one-point hexahedra also their own hourglass energy ``hourglass_one_point_J``."""
     b, h = model.bars, model.hexes
     e_bar, d_frac = (bar_energies(state.x, b.nodes, b.L0, b.EA, b.eps_p, b.eps_u, state.eps_hist, int(b.law))
-                     if b.n_bars else (0.0, 0.0))
+                     if b.n_bars and not b.crushes else (0.0, 0.0))
+    if b.n_bars and b.crushes:
+        e_bar, d_frac, d_crush = crushing_energies(state.x, b.nodes, b.L0, b.EA, b.eps_p, b.eps_u, state.eps_hist,
+                                                   int(b.law), state.eps_crush, b.eps_c, b.eps_d)
     e_hex = e_hg = 0.0
     m, p, q = h.matrix_group, h.point_group, h.modes_group
     if m.n_hex:
@@ -81,6 +93,8 @@ def elastic_energies(model, state: State) -> dict:
         e_q, hg_q = point_energies(state.x, q.nodes, q.type_id, *h.point.energy_args())
         e_hex, e_hg = e_hex + e_q, e_hg + hg_q
     out = dict(elastic_bars_J=e_bar, elastic_hex_J=e_hex, hourglass_J=e_hg, fracture_J=d_frac)
+    if b.n_bars and b.crushes:
+        out["crushing_J"] = d_crush
     if p.n_hex:
         e_point, hg_point = point_energies(state.x, p.nodes, p.type_id, *h.point.energy_args())
         out.update(elastic_hex_J=e_hex + e_point, hourglass_J=e_hg + hg_point, hourglass_one_point_J=hg_point)

@@ -413,6 +413,11 @@ def _report(model, settings, dt, u, sc, m_lat, lcint, ms) -> dict:
         warnings.append(f"rigid body {c.name!r} ({type(c.body.shape).__name__.lower()} in penalty contact with the "
                         f"{len(c.node_ids)} nodes of node set {c.body.node_set!r}) is not written: the deck has no "
                         "*RIGIDWALL or *CONTACT card for it, so nothing loads or supports those nodes in LS-DYNA")
+    crush = [m.name for m in model.materials if m.sigma_c is not None]
+    if model.bars.crushes and crush:
+        n_crush = int(np.count_nonzero(np.isfinite(model.bars.eps_c)))
+        warnings.append(f"{n_crush} bars of materials {crush} crush in compression (sigma_c) in ldem; the bar curves "
+                        "of this deck are linear in compression, and its hexahedra elastic")
     return dict(
         units=u.name, unit_labels=u.header(), n_nodes=model.n_nodes, n_bars=model.bars.n_bars,
         n_hex=model.hexes.n_hex, n_masses=int(np.count_nonzero(m_lat > 0)),
