@@ -37,3 +37,15 @@ def test_the_core_sigma_c_makes_the_core_bars_crushable():
     assert bars.crushes
     assert np.isfinite(bars.eps_c).any()
     assert not build(parse_params({**SMALL, "lattice": {**SMALL["lattice"], "enabled": True}})).model.bars.crushes
+
+
+def test_the_core_sigma_c_makes_one_point_core_hexahedra_crushable():
+    # the core's hexahedra share the core material: with formulation one_point they are foam
+    mats = {"core": {"sigma_c": 0.5e6}}
+    one_point = {"core": {"formulation": "one_point", "hourglass_type": 6, "hourglass_coefficient": 1.0}}
+    model = build(parse_params({**SMALL, "materials": mats, "elements": one_point})).model
+    core = [i for i, m in enumerate(model.materials) if m.name == "core"]
+    assert model.foam is not None
+    assert np.array_equal(np.sort(model.foam.ids), np.flatnonzero(np.isin(model.hexes.material_id, core)))
+    assert np.all(model.foam.strength[:, 0] == 0.5e6)
+    assert build(parse_params({**SMALL, "materials": mats})).model.foam is None   # incompatible modes: linear

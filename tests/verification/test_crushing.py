@@ -37,6 +37,7 @@ from ldem.dynamics.timestep import critical_time_step
 from ldem.model import (BoundaryConditions, Box, Constraint, LatticePart, LoadMeasure, Material, Parts, assemble,
                         cubic_lattice, lattice_bars, preset)
 from ldem.model.materials import XPS_SIGMA_C
+from tests.support.ramps import CosineCycle
 
 L = 1e-3
 N = 6
@@ -44,23 +45,6 @@ TOL = 0.03
 T_LOAD = 1.2e-3       # [s]
 PEAK = 2.0            # the platen's largest strain, in yield strains sigma_c / E
 BACK = 0.3            # the unloading, a fraction of the largest displacement
-
-
-class CosineCycle:
-    """A ramp (ldem.model.Ramp's face): 0 -> 1 on a half cosine over t1, then 1 -> 1 - back
-    on a half cosine over (t2 - t1), held after."""
-
-    def __init__(self, t1, t2, back):
-        self.t1, self.t2, self.back = t1, t2, back
-
-    def values(self, t):
-        t = np.asarray(t, float)
-        up = 0.5 * (1.0 - np.cos(np.pi * np.clip(t / self.t1, 0.0, 1.0)))
-        down = 0.5 * (1.0 - np.cos(np.pi * np.clip((t - self.t1) / (self.t2 - self.t1), 0.0, 1.0)))
-        return up - self.back * down
-
-    def __call__(self, t):
-        return float(self.values(np.array([t]))[0])
 
 
 def crushable_core() -> Material:

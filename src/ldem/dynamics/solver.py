@@ -117,7 +117,8 @@ def run(model, settings: SolverSettings, writer=None, observers=(), dt_report=No
     elif state.step == 0:   # a given initial state: its energy enters the balance
         e = elastic_energies(model, state)
         state.initial_energy = (e["elastic_bars_J"] + e["elastic_hex_J"] + e["fracture_J"]
-                                + e.get("crushing_J", 0.0) + kinetic_energy(model, state.v))
+                                + e.get("crushing_J", 0.0) + e.get("hex_crushing_J", 0.0)
+                                + kinetic_energy(model, state.v))
     watch = watch if watch is not None else Watch()
     work = Workspace.of(model)
     n_steps = int(math.ceil(settings.t_end / dt - 1e-9))
@@ -248,7 +249,7 @@ def _complete_row(row, state, load, energy, viscous=False) -> None:
         damp += row["hourglass_damping_J"]
     row["external_work_J"] = work - state.initial_energy
     stored = (energy.kinetic + row["elastic_bars_J"] + row["elastic_hex_J"] + row["fracture_J"]
-              + row.get("crushing_J", 0.0))
+              + row.get("crushing_J", 0.0) + row.get("hex_crushing_J", 0.0))
     scale = max(abs(work), stored, 1e-30)
     row["energy_error"] = (stored + damp - work) / scale
 

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ldem.kernels.bars import bar_energies, crushing_energies
+from ldem.kernels.foam import foam_energy_correction
 from ldem.kernels.hex8 import hex_energies
 from ldem.kernels.onepoint import point_energies
 
@@ -25,7 +26,9 @@ class State:
     law) or the largest strain reached kappa (damage law); eps_crush : (n_bars,) compressive
     plastic strain of each bar [-] (<= 0; 0 unless the bar crushed); break_step : (n_bars,) int64, the
     step at which each bar broke (-1: intact); c_vel : (n_c,) velocity of each constrained DOF
-    at t_n - dt/2 [m/s]; step : n; t : t_n [s]; work_external, work_damping,
+    at t_n - dt/2 [m/s]; hex_eps_p : (n_foam, 6) plastic strain of each crushable-foam
+    hexahedron (ldem.model.foam; tensor shear, corotational frame) [-]; hex_w_p : (n_foam,) its
+    plastic (crushing) work [J]; step : n; t : t_n [s]; work_external, work_damping,
     work_hourglass_damping : work of the constraints and loads, dissipated by damping, and
     dissipated by viscous hourglass control, up to t_n - dt/2 + dt [J]; initial_energy :
     energy of a given initial state (it enters the balance) [J].
@@ -37,6 +40,8 @@ class State:
     break_step: np.ndarray
     c_vel: np.ndarray
     eps_crush: np.ndarray | None = None
+    hex_eps_p: np.ndarray | None = None
+    hex_w_p: np.ndarray | None = None
     step: int = 0
     t: float = 0.0
     work_external: float = 0.0
@@ -45,9 +50,9 @@ class State:
     work_hourglass_damping: float = 0.0
 
     #: What defines the state (what a checkpoint must hold).
-    ARRAYS = ("x", "v", "eps_hist", "break_step", "c_vel", "eps_crush")
+    ARRAYS = ("x", "v", "eps_hist", "break_step", "c_vel", "eps_crush", "hex_eps_p", "hex_w_p")
     #: Arrays a checkpoint may lack (written before they existed): their default is taken.
-    OPTIONAL_ARRAYS = ("eps_crush",)
+    OPTIONAL_ARRAYS = ("eps_crush", "hex_eps_p", "hex_w_p")
     SCALARS = ("step", "t", "work_external", "work_damping", "initial_energy", "work_hourglass_damping")
 
     @staticmethod
@@ -57,11 +62,30 @@ class State:
         n_c = sum(len(model.node_sets[c.node_set]) * len(c.components) for c in model.constraints)
         return State(x=model.X.copy(), v=np.zeros((n, 3)), eps_hist=np.zeros(model.bars.n_bars),
                      break_step=np.full(model.bars.n_bars, -1, np.int64), c_vel=np.zeros(n_c),
-                     eps_crush=np.zeros(model.bars.n_bars))
+                     eps_crush=np.zeros(model.bars.n_bars), hex_eps_p=np.zeros((n_foam(model), 6)),
+                     hex_w_p=np.zeros(n_foam(model)))
 
     def __post_init__(self):
         if self.eps_crush is None:   # a state from before crushing existed: no bar crushed
             self.eps_crush = np.zeros(len(self.eps_hist))
+        if self.hex_eps_p is None:   # before crushable hexahedra existed: see foam_state
+            self.hex_eps_p = np.zeros((0, 6))
+        if self.hex_w_p is None:
+            self.hex_w_p = np.zeros(len(self.hex_eps_p))
+
+    def foam_state(self, model) -> tuple:
+        """(hex_eps_p, hex_w_p) sized for the model's crushable hexahedra: a state from before
+        they existed (a checkpoint without them, in which they were linear) starts them virgin."""
+        n = n_foam(model)
+        if len(self.hex_eps_p) != n and not len(self.hex_eps_p):
+            self.hex_eps_p, self.hex_w_p = np.zeros((n, 6)), np.zeros(n)
+        return self.hex_eps_p, self.hex_w_p
+
+
+def n_foam(model) -> int:
+    """The number of crushable-foam hexahedra of the model (ldem.model.foam)."""
+    foam = getattr(model, "foam", None)
+    return foam.n_foam if foam is not None else 0
 
 
 def elastic_energies(model, state: State) -> dict:
@@ -87,6 +111,12 @@ def elastic_energies(model, state: State) -> dict:
     if p.n_hex:
         e_point, hg_point = point_energies(state.x, p.nodes, p.type_id, *h.point.energy_args())
         out.update(elastic_hex_J=e_hex + e_point, hourglass_J=e_hg + hg_point, hourglass_one_point_J=hg_point)
+    foam = getattr(model, "foam", None)
+    if foam is not None:
+        eps_p, w_p = state.foam_state(model)
+        fd = foam.kernel_args()
+        out["elastic_hex_J"] += foam_energy_correction(state.x, fd[0], fd[1], fd[2], fd[3], eps_p)
+        out["hex_crushing_J"] = float(np.sum(w_p))
     return out
 
 

@@ -30,6 +30,7 @@ from ldem.dynamics.state import State
 from ldem.kernels.owned import extended
 from ldem.kernels.bars import bar_forces
 from ldem.kernels.driver import advance_steps, step_energies
+from ldem.kernels.foam import foam_forces
 from ldem.kernels.hex8 import hex_forces
 from ldem.kernels.integrate import load_work_sum, update
 from ldem.kernels.onepoint import point_forces
@@ -237,6 +238,9 @@ def internal_forces(model, state: State, work: Workspace) -> None:
     bar_forces(w.xa, ab, table, rec, hist, crush, brk, lo, state.step, law, w.f)
     hex_forces(w.xa, *w.matrix_hexes(model), w.f)
     point_forces(w.xa, w.va, *w.vector_hexes(model), w.f, w.f_hg)
+    if model.foam is not None:   # serial, into the nodes' own rows, after the elastic one-point forces
+        eps_p, w_p = state.foam_state(model)
+        foam_forces(w.xa, *model.foam.kernel_args(), eps_p, w_p, w.f)
     w.save_history(state)
 
 
@@ -303,15 +307,31 @@ def load_measure(model, work: Workspace, first: int, n: int, dt: float) -> tuple
     return -1, m.sign * m.scale, model.force(m.name).values((steps + 1) * dt - dt)
 
 
+def _advance_stepwise(model, state: State, dt: float, n: int, work: Workspace, alpha: float, peak: tuple) -> tuple:
+    """:func:`advance` by n calls of :func:`step`, the load and its peak taken as the driver does."""
+    group, factor, values = load_measure(model, work, state.step, n, dt)
+    for k in range(n):
+        t_n = (state.step + 1) * dt - dt     # as the driver's time of the peak
+        step(model, state, dt, alpha=alpha, work=work)
+        load = factor * (work.reaction[group] if group >= 0 else values[k])
+        if load > peak[0]:
+            peak = (float(load), t_n)
+    return peak
+
+
 def advance(model, state: State, dt: float, n: int, work: Workspace, *, alpha: float = 0.0,
             peak: tuple = (0.0, 0.0)) -> tuple:
     """Take ``n`` steps, what n calls of :func:`step` do, in one compiled call
     (ldem.kernels.driver.advance_steps); returns (peak load [N], its time [s]): ``peak``
     updated by the load after each step. The prescribed displacements and force loads of the
-    n steps are evaluated here, as arrays (Constraint.values, Force.values)."""
+    n steps are evaluated here, as arrays (Constraint.values, Force.values). A model with
+    crushable-foam hexahedra (ldem.model.foam) takes n calls of :func:`step` instead: the
+    compiled driver does not run the foam kernel."""
     w = work
     if n <= 0:
         return peak
+    if model.foam is not None:
+        return _advance_stepwise(model, state, dt, n, w, alpha, peak)
     steps = np.arange(state.step, state.step + n)
     group_u = np.empty((n, len(model.constraints)))
     for g, c in enumerate(model.constraints):

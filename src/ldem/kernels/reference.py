@@ -163,3 +163,29 @@ def leapfrog_ref(x, v, f_int, f_ext, inv_mass, free, dt, alpha):
     m = np.where(inv_mass > 0, 1.0 / np.where(inv_mass > 0, inv_mass, 1.0), 0.0)
     vm2 = np.sum(m[:, None] * (0.5 * (v + v_new)) ** 2)
     return x + dt * v_new, v_new, alpha * vm2, 0.5 * vm2
+
+
+def foam_update_ref(eps, eps_p, E, nu, sig_c, sig_t, eps_d=np.inf):
+    """NumPy reference of ldem.kernels.foam.foam_update: (sigma (6, Voigt) [Pa], new eps_p (6,
+    tensor shear), plastic work density [J/m^3]) of strain eps (6, tensor shear) and eps_p."""
+    lam, mu = E * nu / ((1 + nu) * (1 - 2 * nu)), E / (2 * (1 + nu))
+    idx = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
+
+    def tensor(v):
+        t = np.zeros((3, 3))
+        for k, (i, j) in enumerate(idx):
+            t[i, j] = t[j, i] = v[k]
+        return t
+
+    ee = tensor(np.asarray(eps, float) - np.asarray(eps_p, float))
+    trial = lam * np.trace(ee) * np.eye(3) + 2 * mu * ee
+    sy = sig_c + E * max(0.0, -(eps[0] + eps[1] + eps[2]) - eps_d)
+    w, Q = np.linalg.eigh(trial)
+    capped = np.clip(w, -sy, sig_t)
+    s = (Q * capped) @ Q.T if np.any(capped != w) else trial
+    sig = np.array([s[i, j] for i, j in idx])
+    el = ((1 + nu) * s - nu * np.trace(s) * np.eye(3)) / E
+    new = np.array([eps[k] - el[i, j] for k, (i, j) in enumerate(idx)]) if np.any(capped != w) \
+        else np.asarray(eps_p, float).copy()
+    weight = np.array([1, 1, 1, 2, 2, 2.0])
+    return sig, new, float(np.sum(sig * (new - np.asarray(eps_p, float)) * weight))

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -19,6 +20,7 @@ from ldem.errors import InputError
 from ldem.model.bars import BarSet
 from ldem.model.boundary import BoundaryConditions, Box, Constraint, Force, LoadMeasure
 from ldem.model.elements import HexSet, hex_set
+from ldem.model.foam import FoamData, foam_data
 from ldem.model.mesh import HexMesh, lumped_masses
 from ldem.model.tie import Tie, check_tie, merge_coincident
 
@@ -80,6 +82,11 @@ class Model:
     def material_names(self) -> list[str]:
         return [m.name for m in self.materials]
 
+    @cached_property
+    def foam(self) -> FoamData | None:
+        """The crushable-foam hexahedra (ldem.model.foam), None if there are none."""
+        return foam_data(self.hexes, self.materials)
+
     def constraint(self, name: str) -> Constraint:
         """The constraint called ``name`` (KeyError if none)."""
         for c in self.constraints:
@@ -131,10 +138,7 @@ def assemble(parts: Parts, tie: Tie = Tie(), bcs: BoundaryConditions = BoundaryC
         if missing:
             raise InputError([f"mesh materials {missing}: not among the model's materials {sorted(index)}"])
         material_id = np.array([index[n] for n in mesh.material_names], np.int32)[mesh.material_id]
-        crushable = sorted({n for n in mesh.material_names if mats[index[n]].sigma_c is not None})
-        if crushable:
-            log.warning("materials %s: sigma_c makes the lattice bars crushable; their hexahedra stay linear "
-                        "elastic in compression", crushable)
+        _warn_linear_foam(mesh, mats, index)
         X, map_mesh, n_tied = merge_coincident(lat.X, mesh.X, tie.tolerance)
         mass = np.zeros(len(X))
         mass[:len(lat.X)] += lat.mass
@@ -147,6 +151,18 @@ def assemble(parts: Parts, tie: Tie = Tie(), bcs: BoundaryConditions = BoundaryC
     return Model(X=X, mass=mass, materials=mats, bars=lat.bars, hexes=hexes, node_sets=node_sets,
                  constraints=tuple(bcs.constraints), forces=tuple(bcs.forces), gauges=tuple(bcs.gauges),
                  load=bcs.load, n_tied_nodes=n_tied)
+
+
+def _warn_linear_foam(mesh: HexMesh, mats, index) -> None:
+    """Warn about hexahedra of a crushable material that stay linear: only the one-point
+    formulation carries the crushable foam (ldem.model.foam)."""
+    spec_of = np.array([s.one_point for s in mesh.specs], bool)[mesh.spec_id]
+    linear = sorted({mesh.material_names[k] for k in np.unique(mesh.material_id[~spec_of])
+                     if mats[index[mesh.material_names[k]]].sigma_c is not None})
+    if linear:
+        log.warning("materials %s: sigma_c makes the lattice bars and one_point hexahedra crushable; their "
+                    "hexahedra of other formulations stay linear elastic in compression (choose formulation = "
+                    "\"one_point\" with hourglass_type 4-6 for a crushable core)", linear)
 
 
 def resolve_node_sets(selectors: dict, X) -> dict:
