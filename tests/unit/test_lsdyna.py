@@ -32,7 +32,7 @@ from ldem.io.lsdyna import (UNITS, curve_lcint, export_problems, lattice_masses,
                             rediscretisation_errors, strength_classes, write_deck)
 from ldem.kernels.bars import DAMAGE
 from ldem.kernels.reference import envelope_ref
-from ldem.model import (BarSet, BoundaryConditions, Box, Constraint, Gauge, HexSet, LatticePart, LoadMeasure,
+from ldem.model import (BarSet, BoundaryConditions, Box, Constraint, ElementSpec, Gauge, HexSet, LatticePart, LoadMeasure,
                         Model, Parts, Ramp, Tie, assemble, lattice_bars)
 from ldem.model.lattice import cubic_lattice
 from ldem.model.materials import Material, preset
@@ -47,7 +47,7 @@ N_CLASSES = 4
 R9, R13 = 1e-8, 1e-11  # relative precision of 9 and 13 written significant digits (with margin)
 
 
-def small_model(hexes=True, law=0, sigma_c=None) -> Model:
+def small_model(hexes=True, law=0, sigma_c=None, hex_material=1, spec=ElementSpec()) -> Model:
     core, skin = Material(**{**preset("core").__dict__, "sigma_c": sigma_c}), preset("skin")
     mats = [core, skin]
     lat = cubic_lattice((3, 2, 2), 1e-3)
@@ -57,7 +57,7 @@ def small_model(hexes=True, law=0, sigma_c=None) -> Model:
     x_max = lat.X[:, 0].max()
     if hexes:
         mesh = structured_hex_mesh([3e-3, 4e-3, 5e-3], [0.0, 1e-3, 2e-3], [0.0, 1e-3, 2e-3],
-                                   np.ones((2, 2, 2), np.int64), ("core", "skin"))
+                                   np.full((2, 2, 2), hex_material, np.int64), ("core", "skin"), spec)
         x_max = max(x_max, mesh.X[:, 0].max())
     node_sets = {"left": Box(hi=(0.0, None, None)), "right": Box(lo=(x_max, None, None))}
     cons = (Constraint("support, left", "left", (0, 1, 2)),
@@ -441,6 +441,14 @@ def test_a_crushable_lattice_is_written_with_a_warning_naming_what_the_deck_lack
     (w,) = report["warnings"]
     assert "materials ['core'] crush in compression" in w and "linear in compression" in w
     assert "crush in compression" in next(line for line in text.splitlines() if line.startswith("$ warning:"))
+
+
+def test_crushable_foam_hexahedra_are_written_elastic_with_a_warning(tmp_path):
+    model = small_model(sigma_c=0.5e6, hex_material=0, spec=ElementSpec("one_point", 6, 1.0))
+    text, report = export(model, tmp_path)
+    pydyna(text)
+    (w,) = [w for w in report["warnings"] if "hexahedra of materials" in w]
+    assert "8 one_point hexahedra of materials ['core'] are crushable foam" in w and "*MAT_ELASTIC" in w
 
 
 CONFIG = tension_toml(displacement="4.0e-4", duration="1e-3", rise_time="1e-4", t_end="1e-3",

@@ -414,6 +414,11 @@ def _report(model, settings, dt, u, sc, m_lat, lcint, ms) -> dict:
         n_crush = int(np.count_nonzero(np.isfinite(model.bars.eps_c)))
         warnings.append(f"{n_crush} bars of materials {crush} crush in compression (sigma_c) in ldem; the bar curves "
                         "of this deck are linear in compression, and its hexahedra elastic")
+    if model.foam is not None:
+        foam = sorted({model.materials[i].name for i in model.hexes.material_id[model.foam.ids]})
+        warnings.append(f"{model.foam.n_foam} one_point hexahedra of materials {foam} are crushable foam (sigma_c) "
+                        "in ldem; this deck writes them *MAT_ELASTIC (no *MAT_CRUSHABLE_FOAM, MAT_063, and no yield "
+                        "curve): elastic in compression and tension")
     return dict(
         units=u.name, unit_labels=u.header(), n_nodes=model.n_nodes, n_bars=model.bars.n_bars,
         n_hex=model.hexes.n_hex, n_masses=int(np.count_nonzero(m_lat > 0)),

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass, field, replace
-from functools import cached_property
+from weakref import WeakKeyDictionary
 
 import numpy as np
 
@@ -25,6 +25,7 @@ from ldem.model.mesh import HexMesh, lumped_masses
 from ldem.model.tie import Tie, check_tie, merge_coincident
 
 log = logging.getLogger(__name__)
+_FOAM: WeakKeyDictionary = WeakKeyDictionary()   # Model -> its FoamData (Model.foam)
 
 
 @dataclass(frozen=True, eq=False)
@@ -82,10 +83,13 @@ class Model:
     def material_names(self) -> list[str]:
         return [m.name for m in self.materials]
 
-    @cached_property
+    @property
     def foam(self) -> FoamData | None:
-        """The crushable-foam hexahedra (ldem.model.foam), None if there are none."""
-        return foam_data(self.hexes, self.materials)
+        """The crushable-foam hexahedra (ldem.model.foam), None if there are none; made once per
+        Model (kept outside its __dict__, which callers copy into new Models)."""
+        if self not in _FOAM:
+            _FOAM[self] = foam_data(self.hexes, self.materials)
+        return _FOAM[self]
 
     def constraint(self, name: str) -> Constraint:
         """The constraint called ``name`` (KeyError if none)."""
