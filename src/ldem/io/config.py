@@ -53,11 +53,12 @@ class MaterialOverride(Strict):
     Re: float | None = fld(None, "m", "characteristic size of the structure R_e (eq. 15; sets only s)", gt=0)
     d_eq: float | None = fld(None, "m", "equivalent length, given instead of sigma_p (eq. 11)", gt=0)
     Kc: float | None = fld(None, "Pa m^0.5", "fracture toughness (default sqrt(Gf E))", gt=0)
-    sigma_c: float | None = fld(None, "Pa", "crushing stress: the plateau of the lattice bars in compression "
-                                "(default none: linear in compression, as the paper; XPS 0.3-0.7e6, "
-                                "docs/calibration.md)", gt=0)
-    densification_strain: float | None = fld(None, "-", "compressive bar strain where a crushed bar stiffens again "
-                                             "(default none: an endless plateau; needs sigma_c)", gt=0, lt=1)
+    sigma_c: float | None = fld(None, "Pa", "crushing stress: the plateau of the lattice bars and of one_point "
+                                "hexahedra in compression (default none: linear in compression, as the paper; XPS "
+                                "0.3-0.7e6, docs/calibration.md, docs/elements.md)", gt=0)
+    densification_strain: float | None = fld(None, "-", "compressive bar strain (hexahedra: volumetric strain) where "
+                                             "a crushed bar stiffens again (default none: an endless plateau; needs "
+                                             "sigma_c)", gt=0, lt=1)
 
 
 class MaterialCfg(MaterialOverride):
