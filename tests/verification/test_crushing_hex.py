@@ -25,7 +25,7 @@ import pytest
 
 from ldem.dynamics.solver import Watch, load_of
 from ldem.dynamics.state import State, elastic_energies, kinetic_energy
-from ldem.dynamics.step import Workspace, advance
+from ldem.dynamics.step import Workspace, advance, step
 from ldem.dynamics.timestep import critical_time_step
 from ldem.model import BoundaryConditions, Box, Constraint, ElementSpec, LoadMeasure, Material, Parts, Tie, assemble
 from ldem.model.materials import XPS_SIGMA_C
@@ -147,3 +147,22 @@ def test_other_formulations_stay_linear_with_a_warning(caplog):
         model = assemble(Parts((m,), None, mesh), Tie())
     assert model.foam is None
     assert "['foam']" in caplog.text and 'formulation = "one_point"' in caplog.text
+
+
+def test_advance_of_a_foam_model_is_its_steps():
+    # the compiled driver does not run the foam kernel: advance() takes step() n times, with the
+    # load's peak taken as the driver takes it
+    model, _ = block(6)
+    dt = 0.9 * critical_time_step(model).dt_critical
+    n = int(0.8 * T_LOAD / dt)
+    a, b = State.initial(model), State.initial(model)
+    wa, wb = Workspace.of(model, 1), Workspace.of(model, 1)
+    peak = advance(model, a, dt, n, wa)
+    best = (0.0, 0.0)
+    for _ in range(n):
+        t_n = (b.step + 1) * dt - dt
+        step(model, b, dt, work=wb)
+        best = max(best, (load_of(model, wb, t_n), t_n), key=lambda p: p[0])
+    assert a.hex_w_p.sum() > 0
+    assert np.array_equal(a.x, b.x) and np.array_equal(a.hex_eps_p, b.hex_eps_p)
+    assert peak == best and a.work_external == b.work_external
