@@ -188,7 +188,7 @@ def test_own_reader_agrees(model, tmp_path):
 def test_every_card_fits_its_columns(model, tmp_path):
     """Every line of every card type matches its layout: fields right-aligned in their columns,
     numbers parse, reals carry a decimal point and a leading blank, no commas, no tabs."""
-    text, _ = export(model, tmp_path, "t-mm-s")
+    text = export(model, tmp_path, "t-mm-s")[0] + export(foam_model(), tmp_path / "foam", "t-mm-s")[0]
     used = set()
     for kw in rd.split_keywords(text):
         for line, n, lay in zip(kw.lines, kw.line_numbers, kw.layouts):
@@ -443,12 +443,32 @@ def test_a_crushable_lattice_is_written_with_a_warning_naming_what_the_deck_lack
     assert "crush in compression" in next(line for line in text.splitlines() if line.startswith("$ warning:"))
 
 
-def test_crushable_foam_hexahedra_are_written_elastic_with_a_warning(tmp_path):
+def foam_model() -> Model:
+    """small_model with its hexahedra of a crushable core (sigma_c 0.5 MPa, densification at 0.6),
+    one_point type 6: crushable foam (ldem.model.foam)."""
+    core = Material(**{**preset("core").__dict__, "sigma_c": 0.5e6, "densification_strain": 0.6})
     model = small_model(sigma_c=0.5e6, hex_material=0, spec=ElementSpec("one_point", 6, 1.0))
-    text, report = export(model, tmp_path)
-    pydyna(text)
+    return Model(**{**model.__dict__, "materials": (core,) + model.materials[1:]})
+
+
+@pytest.mark.parametrize("units", ["SI", "t-mm-s"])
+def test_crushable_foam_hexahedra_are_written_mat_crushable_foam(tmp_path, units):
+    model = foam_model()
+    core = model.materials[0]
+    text, report = export(model, tmp_path, units)
+    deck = pydyna(text)
+    u = UNITS[units]
+    (mat,) = kwds(deck, "MAT", "CRUSHABLE_FOAM")
+    assert mat.e * u.stress == pytest.approx(core.E, rel=R9) and mat.pr == pytest.approx(core.nu)
+    assert mat.tsc * u.stress == pytest.approx(core.sigma_p, rel=R9) and mat.damp == 0.0
+    (curve,) = [c for c in kwds(deck, "DEFINE", "CURVE") if c.lcid == mat.lcid]
+    pts = curve.curves[["a1", "o1"]].to_numpy(float) * [1.0, u.stress]
+    np.testing.assert_allclose(pts, [[0, 0.5e6], [0.6, 0.5e6], [1.0, 0.5e6 + core.E * 0.4]], rtol=R9)
+    parts = [p.parts.iloc[0] for p in kwds(deck, "PART")]
+    assert [int(p["mid"]) for p in parts].count(mat.mid) == 1
+    assert not any(e.mid == mat.mid for e in kwds(deck, "MAT", "ELASTIC"))
     (w,) = [w for w in report["warnings"] if "hexahedra of materials" in w]
-    assert "8 one_point hexahedra of materials ['core'] are crushable foam" in w and "*MAT_ELASTIC" in w
+    assert "8 one_point hexahedra of materials ['core'] are crushable foam" in w and "DAMP = 0" in w
 
 
 CONFIG = tension_toml(displacement="4.0e-4", duration="1e-3", rise_time="1e-4", t_end="1e-3",

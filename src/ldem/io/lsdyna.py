@@ -389,6 +389,7 @@ def deck_lines(model, settings, dt, u: Units, n_classes, title="", curve_toleran
                                 n_hex=int(np.count_nonzero(part_of_hex == i))) for i, (m, spec) in enumerate(parts)]
     out += _curves(sc, u, ids, pairs, lcint)
     out += _motion_curves(model, settings, u, ids)
+    out += _foam_curves(model, u, ids)
     out += _nodes(model, u)
     out += _elements(model, sc, ids, m_lat, u, part_of_hex)
     out += _boundaries(model, u, ids)
@@ -416,9 +417,10 @@ def _report(model, settings, dt, u, sc, m_lat, lcint, ms) -> dict:
                         "of this deck are linear in compression, and its hexahedra elastic")
     if model.foam is not None:
         foam = sorted({model.materials[i].name for i in model.hexes.material_id[model.foam.ids]})
-        warnings.append(f"{model.foam.n_foam} one_point hexahedra of materials {foam} are crushable foam (sigma_c) "
-                        "in ldem; this deck writes them *MAT_ELASTIC (no *MAT_CRUSHABLE_FOAM, MAT_063, and no yield "
-                        "curve): elastic in compression and tension")
+        warnings.append(f"{model.foam.n_foam} one_point hexahedra of materials {foam} are crushable foam (sigma_c): "
+                        "written *MAT_CRUSHABLE_FOAM (MAT_063) with DAMP = 0 (ldem has no rate term; LS-DYNA "
+                        "recommends 0.05-0.5), its yield curve on 1 - V/V0 where ldem takes -tr(eps) (equal in "
+                        "small strain)")
     return dict(
         units=u.name, unit_labels=u.header(), n_nodes=model.n_nodes, n_bars=model.bars.n_bars,
         n_hex=model.hexes.n_hex, n_masses=int(np.count_nonzero(m_lat > 0)),
@@ -523,9 +525,52 @@ def _parts(model, u, sc, ids, unload_of) -> list:
         elform, ihq, qm = solid_section(spec)
         name = f"hex {m.name}" + ("" if spec.formulation == "incompatible_modes" else f" {spec.label}")
         hgid = 1 + controls.index((ihq, qm)) if ihq else 0
-        out += ["*MAT_ELASTIC_TITLE", card("TITLE", text(name, 80)),
-                card("MAT_ELASTIC", pid, m.rho / u.density, m.E / u.stress, m.nu),
-                "*PART", card("HEADING", text(name, 70)), card("PART", pid, 2 + sections.index(elform), pid, 0, hgid)]
+        if is_foam_part(m, spec):
+            lcid = foam_curve0(model, ids) + [k for k, (mk, sk) in enumerate(ids.hex_parts)
+                                              if is_foam_part(model.materials[mk], sk)].index(i)
+            mat = ["*MAT_CRUSHABLE_FOAM_TITLE", card("TITLE", text(name, 80)),
+                   card("MAT_CRUSHABLE_FOAM", pid, m.rho / u.density, m.E / u.stress, m.nu, lcid,
+                        foam_tension_cutoff(m) / u.stress, 0.0, 0)]
+        else:
+            mat = ["*MAT_ELASTIC_TITLE", card("TITLE", text(name, 80)),
+                   card("MAT_ELASTIC", pid, m.rho / u.density, m.E / u.stress, m.nu)]
+        out += mat + ["*PART", card("HEADING", text(name, 70)),
+                      card("PART", pid, 2 + sections.index(elform), pid, 0, hgid)]
+    return out
+
+
+def is_foam_part(material, spec) -> bool:
+    """A solid part of crushable foam (ldem.model.foam): sigma_c and the one-point formulation."""
+    return material.sigma_c is not None and spec.one_point
+
+
+def foam_tension_cutoff(m) -> float:
+    """sigma_t [Pa] of a crushable-foam material: its sigma_p if set, else sigma_c (ldem.model.foam)."""
+    return m.sigma_p if m.sigma_p is not None else m.sigma_c
+
+
+def foam_curve0(model, ids) -> int:
+    """The id of the first yield curve of the foam parts: after the motion curves and lctm."""
+    return ids.motion_curve0 + len(model.constraints) + 1
+
+
+def foam_yield_points(m) -> np.ndarray:
+    """(volumetric strain [-], yield stress [Pa]) of a crushable-foam material (n, 2): the plateau
+    sigma_c, rising with slope E beyond densification_strain (as ldem.kernels.foam)."""
+    if m.densification_strain is None:
+        return np.array([[0.0, m.sigma_c], [1.0, m.sigma_c]])
+    d = m.densification_strain
+    return np.array([[0.0, m.sigma_c], [d, m.sigma_c], [1.0, m.sigma_c + m.E * (1.0 - d)]])
+
+
+def _foam_curves(model, u, ids) -> list:
+    out = []
+    foam = [(k, model.materials[mk]) for k, (mk, sk) in enumerate(ids.hex_parts)
+            if is_foam_part(model.materials[mk], sk)]
+    for j, (k, m) in enumerate(foam):
+        out += ["*DEFINE_CURVE_TITLE", card("TITLE", text(f"yield stress of foam part {ids.hex_part(k)}", 80)),
+                card("DEFINE_CURVE", foam_curve0(model, ids) + j, 0, 1.0, 1.0, 0.0, 0.0, 0)]
+        out += curve_lines(foam_yield_points(m) / np.array([1.0, u.stress]))
     return out
 
 

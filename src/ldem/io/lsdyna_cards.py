@@ -37,6 +37,8 @@ LAYOUTS = {
     "SECTION_DISCRETE_2": _tens(F, "cdl tdl"),
     "HOURGLASS": _tens(I, "hgid ihq") + _tens(F, "qm") + _tens(I, "ibq") + _tens(F, "q1 q2 qb qw"),
     "MAT_ELASTIC": _tens(I, "mid") + _tens(F, "ro e pr da db"),
+    "MAT_CRUSHABLE_FOAM": _tens(I, "mid") + _tens(F, "ro e pr") + _tens(I, "lcid") + _tens(F, "tsc damp")
+    + _tens(I, "model"),
     "MAT_SPRING_GENERAL_NONLINEAR": _tens(I, "mid lcdl lcdu") + _tens(F, "beta tyi cyi"),
     "DEFINE_CURVE": _tens(I, "lcid sidr") + _tens(F, "sfa sfo offa offo") + _tens(I, "dattyp lcint"),
     "CURVE_POINT": (("a", F, 20), ("o", F, 20)),
@@ -71,6 +73,7 @@ KEYWORDS = {
     "SECTION_DISCRETE": ("SECTION_DISCRETE", "SECTION_DISCRETE_2"),
     "HOURGLASS": ("HOURGLASS",),
     "MAT_ELASTIC_TITLE": ("TITLE", "MAT_ELASTIC"),
+    "MAT_CRUSHABLE_FOAM_TITLE": ("TITLE", "MAT_CRUSHABLE_FOAM"),
     "MAT_SPRING_GENERAL_NONLINEAR_TITLE": ("TITLE", "MAT_SPRING_GENERAL_NONLINEAR"),
     "DEFINE_CURVE_TITLE": ("TITLE", "DEFINE_CURVE", "CURVE_POINT*"),
     "SET_NODE_LIST_TITLE": ("TITLE", "SET_NODE_LIST", "NODE_IDS*"),
