@@ -166,3 +166,11 @@ def test_advance_of_a_foam_model_is_its_steps():
     assert a.hex_w_p.sum() > 0
     assert np.array_equal(a.x, b.x) and np.array_equal(a.hex_eps_p, b.hex_eps_p)
     assert peak == best and a.work_external == b.work_external
+
+
+def test_a_state_of_another_model_is_refused():
+    model, _ = block(5)
+    state = State.initial(model)
+    state.hex_eps_p, state.hex_w_p = np.zeros((3, 6)), np.zeros(3)
+    with pytest.raises(ValueError, match="64 crushable-foam hexahedra"):
+        state.foam_state(model)

@@ -79,6 +79,9 @@ class State:
         n = n_foam(model)
         if len(self.hex_eps_p) != n and not len(self.hex_eps_p):
             self.hex_eps_p, self.hex_w_p = np.zeros((n, 6)), np.zeros(n)
+        if self.hex_eps_p.shape != (n, 6) or self.hex_w_p.shape != (n,):   # the kernel does not check bounds
+            raise ValueError(f"state holds hex_eps_p {self.hex_eps_p.shape} and hex_w_p {self.hex_w_p.shape} for "
+                             f"a model with {n} crushable-foam hexahedra: not this model's state")
         return self.hex_eps_p, self.hex_w_p
 
 
