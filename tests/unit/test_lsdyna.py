@@ -32,8 +32,8 @@ from ldem.io.lsdyna import (UNITS, curve_lcint, export_problems, lattice_masses,
                             rediscretisation_errors, strength_classes, write_deck)
 from ldem.kernels.bars import DAMAGE
 from ldem.kernels.reference import envelope_ref
-from ldem.model import (BarSet, BoundaryConditions, Box, Constraint, ElementSpec, Gauge, HexSet, LatticePart, LoadMeasure,
-                        Model, Parts, Ramp, Tie, assemble, lattice_bars)
+from ldem.model import (BarSet, BoundaryConditions, Box, Constraint, ElementSpec, Gauge, HexSet, LatticePart,
+                        LoadMeasure, Model, Parts, Ramp, Tie, assemble, lattice_bars)
 from ldem.model.lattice import cubic_lattice
 from ldem.model.materials import Material, preset
 from ldem.model.mesh import lumped_masses, structured_hex_mesh
