@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ldem.dynamics.solver import Watch, load_of
+from ldem.dynamics.solver import SolverSettings, Watch, load_of, run
 from ldem.dynamics.state import State, elastic_energies, kinetic_energy
 from ldem.dynamics.step import Workspace, advance, step
 from ldem.dynamics.timestep import critical_time_step
@@ -174,3 +174,14 @@ def test_a_state_of_another_model_is_refused():
     state.hex_eps_p, state.hex_w_p = np.zeros((3, 6)), np.zeros(3)
     with pytest.raises(ValueError, match="64 crushable-foam hexahedra"):
         state.foam_state(model)
+
+
+def test_the_solver_reports_the_crushing_work_and_balances_it():
+    # through ldem.dynamics.solver.run: history rows with hex_crushing_J, energy_error counting it
+    model, _ = block(6)
+    alpha = np.pi / (2.0 * H) * np.sqrt(E / RHO)
+    result = run(model, SolverSettings(t_end=T_LOAD * (1.0 + BACK), damping_alpha=alpha, output_interval=50))
+    rows = result.history
+    assert all("hex_crushing_J" in r for r in rows)
+    assert rows[-1]["hex_crushing_J"] > 0.5 * rows[-1]["external_work_J"]
+    assert max(abs(r["energy_error"]) for r in rows[1:]) < 0.01
