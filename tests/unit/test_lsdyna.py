@@ -33,8 +33,8 @@ from ldem.io.lsdyna import (UNITS, curve_lcint, export_problems, lattice_masses,
                             rediscretisation_errors, strength_classes, write_deck)
 from ldem.kernels.bars import DAMAGE
 from ldem.kernels.reference import envelope_ref
-from ldem.model import (BarSet, BoundaryConditions, Box, Constraint, Contact, Cylinder, Gauge, HexSet, LatticePart,
-                        LoadMeasure, Model, Parts, Ramp, RigidBody, Tie, assemble, lattice_bars)
+from ldem.model import (BarSet, BoundaryConditions, Box, Constraint, Contact, Cylinder, ElementSpec, Gauge, HexSet,
+                        LatticePart, LoadMeasure, Model, Parts, Ramp, RigidBody, Tie, assemble, lattice_bars)
 from ldem.model.lattice import cubic_lattice
 from ldem.model.materials import Material, preset
 from ldem.model.mesh import lumped_masses, structured_hex_mesh
@@ -48,7 +48,7 @@ N_CLASSES = 4
 R9, R13 = 1e-8, 1e-11  # relative precision of 9 and 13 written significant digits (with margin)
 
 
-def small_model(hexes=True, law=0, sigma_c=None) -> Model:
+def small_model(hexes=True, law=0, sigma_c=None, hex_material=1, spec=ElementSpec()) -> Model:
     core, skin = Material(**{**preset("core").__dict__, "sigma_c": sigma_c}), preset("skin")
     mats = [core, skin]
     lat = cubic_lattice((3, 2, 2), 1e-3)
@@ -58,7 +58,7 @@ def small_model(hexes=True, law=0, sigma_c=None) -> Model:
     x_max = lat.X[:, 0].max()
     if hexes:
         mesh = structured_hex_mesh([3e-3, 4e-3, 5e-3], [0.0, 1e-3, 2e-3], [0.0, 1e-3, 2e-3],
-                                   np.ones((2, 2, 2), np.int64), ("core", "skin"))
+                                   np.full((2, 2, 2), hex_material, np.int64), ("core", "skin"), spec)
         x_max = max(x_max, mesh.X[:, 0].max())
     node_sets = {"left": Box(hi=(0.0, None, None)), "right": Box(lo=(x_max, None, None))}
     cons = (Constraint("support, left", "left", (0, 1, 2)),
@@ -189,7 +189,7 @@ def test_own_reader_agrees(model, tmp_path):
 def test_every_card_fits_its_columns(model, tmp_path):
     """Every line of every card type matches its layout: fields right-aligned in their columns,
     numbers parse, reals carry a decimal point and a leading blank, no commas, no tabs."""
-    text, _ = export(model, tmp_path, "t-mm-s")
+    text = export(model, tmp_path, "t-mm-s")[0] + export(foam_model(), tmp_path / "foam", "t-mm-s")[0]
     used = set()
     for kw in rd.split_keywords(text):
         for line, n, lay in zip(kw.lines, kw.line_numbers, kw.layouts):
@@ -442,6 +442,34 @@ def test_a_crushable_lattice_is_written_with_a_warning_naming_what_the_deck_lack
     (w,) = report["warnings"]
     assert "materials ['core'] crush in compression" in w and "linear in compression" in w
     assert "crush in compression" in next(line for line in text.splitlines() if line.startswith("$ warning:"))
+
+
+def foam_model() -> Model:
+    """small_model with its hexahedra of a crushable core (sigma_c 0.5 MPa, densification at 0.6),
+    one_point type 6: crushable foam (ldem.model.foam)."""
+    core = Material(**{**preset("core").__dict__, "sigma_c": 0.5e6, "densification_strain": 0.6})
+    model = small_model(sigma_c=0.5e6, hex_material=0, spec=ElementSpec("one_point", 6, 1.0))
+    return Model(**{**model.__dict__, "materials": (core,) + model.materials[1:]})
+
+
+@pytest.mark.parametrize("units", ["SI", "t-mm-s"])
+def test_crushable_foam_hexahedra_are_written_mat_crushable_foam(tmp_path, units):
+    model = foam_model()
+    core = model.materials[0]
+    text, report = export(model, tmp_path, units)
+    deck = pydyna(text)
+    u = UNITS[units]
+    (mat,) = kwds(deck, "MAT", "CRUSHABLE_FOAM")
+    assert mat.e * u.stress == pytest.approx(core.E, rel=R9) and mat.pr == pytest.approx(core.nu)
+    assert mat.tsc * u.stress == pytest.approx(core.sigma_p, rel=R9) and mat.damp == 0.0
+    (curve,) = [c for c in kwds(deck, "DEFINE", "CURVE") if c.lcid == mat.lcid]
+    pts = curve.curves[["a1", "o1"]].to_numpy(float) * [1.0, u.stress]
+    np.testing.assert_allclose(pts, [[0, 0.5e6], [0.6, 0.5e6], [1.0, 0.5e6 + core.E * 0.4]], rtol=R9)
+    parts = [p.parts.iloc[0] for p in kwds(deck, "PART")]
+    assert [int(p["mid"]) for p in parts].count(mat.mid) == 1
+    assert not any(e.mid == mat.mid for e in kwds(deck, "MAT", "ELASTIC"))
+    (w,) = [w for w in report["warnings"] if "hexahedra of materials" in w]
+    assert "8 one_point hexahedra of materials ['core'] are crushable foam" in w and "DAMP = 0" in w
 
 
 CONFIG = tension_toml(displacement="4.0e-4", duration="1e-3", rise_time="1e-4", t_end="1e-3",

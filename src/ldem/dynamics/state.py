@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ldem.kernels.bars import bar_energies, crushing_energies
+from ldem.kernels.foam import foam_energy_correction
 from ldem.kernels.hex8 import hex_energies
 from ldem.kernels.onepoint import point_energies
 
@@ -28,7 +29,9 @@ class State:
     step at which each bar broke (-1: intact); c_vel : (n_c,) velocity of each constrained DOF
     at t_n - dt/2 [m/s]; theta : (n_bodies,) angle of each rigid body [rad]; anchor : (n_cn, 4)
     the friction stick points of the contact nodes, body after body (ldem.kernels.contact:
-    [xi_x, xi_y] in the body's frame [m], z [m], 1.0 if set); step : n; t : t_n [s];
+    [xi_x, xi_y] in the body's frame [m], z [m], 1.0 if set); hex_eps_p : (n_foam, 6) plastic
+    strain of each crushable-foam hexahedron (ldem.model.foam; tensor shear, corotational frame)
+    [-]; hex_w_p : (n_foam,) its plastic (crushing) work [J]; step : n; t : t_n [s];
     work_external, work_damping, work_hourglass_damping : work of the constraints, loads and
     moving rigid bodies, dissipated by damping, and dissipated by viscous hourglass control, up
     to t_n - dt/2 + dt [J]; work_friction : dissipated by friction up to t_n [J];
@@ -43,6 +46,8 @@ class State:
     theta: np.ndarray = field(default_factory=lambda: np.zeros(0))
     anchor: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
     eps_crush: np.ndarray | None = None
+    hex_eps_p: np.ndarray | None = None
+    hex_w_p: np.ndarray | None = None
     step: int = 0
     t: float = 0.0
     work_external: float = 0.0
@@ -52,9 +57,9 @@ class State:
     work_friction: float = 0.0
 
     #: What defines the state (what a checkpoint must hold).
-    ARRAYS = ("x", "v", "eps_hist", "break_step", "c_vel", "theta", "anchor", "eps_crush")
+    ARRAYS = ("x", "v", "eps_hist", "break_step", "c_vel", "theta", "anchor", "eps_crush", "hex_eps_p", "hex_w_p")
     #: Arrays a checkpoint may lack (written before they existed): their default is taken.
-    OPTIONAL_ARRAYS = ("eps_crush",)
+    OPTIONAL_ARRAYS = ("eps_crush", "hex_eps_p", "hex_w_p")
     SCALARS = ("step", "t", "work_external", "work_damping", "initial_energy", "work_hourglass_damping",
                "work_friction")
 
@@ -68,11 +73,33 @@ class State:
         return State(x=model.X.copy(), v=np.zeros((n, 3)), eps_hist=np.zeros(model.bars.n_bars),
                      break_step=np.full(model.bars.n_bars, -1, np.int64), c_vel=np.zeros(n_c),
                      theta=np.array([c.body.angle for c in contacts], np.float64), anchor=np.zeros((n_cn, 4)),
-                     eps_crush=np.zeros(model.bars.n_bars))
+                     eps_crush=np.zeros(model.bars.n_bars), hex_eps_p=np.zeros((n_foam(model), 6)),
+                     hex_w_p=np.zeros(n_foam(model)))
 
     def __post_init__(self):
         if self.eps_crush is None:   # a state from before crushing existed: no bar crushed
             self.eps_crush = np.zeros(len(self.eps_hist))
+        if self.hex_eps_p is None:   # before crushable hexahedra existed: see foam_state
+            self.hex_eps_p = np.zeros((0, 6))
+        if self.hex_w_p is None:
+            self.hex_w_p = np.zeros(len(self.hex_eps_p))
+
+    def foam_state(self, model) -> tuple:
+        """(hex_eps_p, hex_w_p) sized for the model's crushable hexahedra: a state from before
+        they existed (a checkpoint without them, in which they were linear) starts them virgin."""
+        n = n_foam(model)
+        if len(self.hex_eps_p) != n and not len(self.hex_eps_p):
+            self.hex_eps_p, self.hex_w_p = np.zeros((n, 6)), np.zeros(n)
+        if self.hex_eps_p.shape != (n, 6) or self.hex_w_p.shape != (n,):   # the kernel does not check bounds
+            raise ValueError(f"state holds hex_eps_p {self.hex_eps_p.shape} and hex_w_p {self.hex_w_p.shape} for "
+                             f"a model with {n} crushable-foam hexahedra: not this model's state")
+        return self.hex_eps_p, self.hex_w_p
+
+
+def n_foam(model) -> int:
+    """The number of crushable-foam hexahedra of the model (ldem.model.foam)."""
+    foam = getattr(model, "foam", None)
+    return foam.n_foam if foam is not None else 0
 
 
 def elastic_energies(model, state: State) -> dict:
@@ -98,6 +125,12 @@ def elastic_energies(model, state: State) -> dict:
     if p.n_hex:
         e_point, hg_point = point_energies(state.x, p.nodes, p.type_id, *h.point.energy_args())
         out.update(elastic_hex_J=e_hex + e_point, hourglass_J=e_hg + hg_point, hourglass_one_point_J=hg_point)
+    foam = getattr(model, "foam", None)
+    if foam is not None:
+        eps_p, w_p = state.foam_state(model)
+        fd = foam.kernel_args()
+        out["elastic_hex_J"] += foam_energy_correction(state.x, fd[0], fd[1], fd[2], fd[3], eps_p)
+        out["hex_crushing_J"] = float(np.sum(w_p))
     return out
 
 
