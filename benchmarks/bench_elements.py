@@ -11,6 +11,7 @@ figures are noisy.
 
 ``--distort f`` moves every node by up to f times the smallest element size (every element its
 own type, none a parallelepiped: the one-point kernel's general path instead of its affine one).
+The time to find each formulation's element types (deduplication and matrices) is printed first.
 
     python benchmarks/bench_elements.py [--repeat 30] [--distort 0.1]
 """
@@ -72,8 +73,12 @@ def main():
     u[:, 0] = 1e-3 * (X0[:, 0] - X0[:, 0].mean()) * (X0[:, 1] - X0[:, 1].mean()) / span[1]
     x = np.ascontiguousarray(X0 + u + 1e-9 * rng.standard_normal(X0.shape))
     v = np.ascontiguousarray(1e-3 * rng.standard_normal(X0.shape))
-    sets = {s.label: hex_set(X0, mesh.hexes, mesh.material_id, mats, np.zeros(mesh.n_hex, np.int32), (s,))
-            for s in SPECS}
+    sets, seconds = {}, {}
+    for s in SPECS:
+        t = time.perf_counter()
+        sets[s.label] = hex_set(X0, mesh.hexes, mesh.material_id, mats, np.zeros(mesh.n_hex, np.int32), (s,))
+        seconds[s.label] = time.perf_counter() - t
+    print("element types (ldem.model.elements.hex_set) [s]: " + ", ".join(f"{k} {t:.3f}" for k, t in seconds.items()))
     affine = {k: int(h.point.affine.sum()) for k, h in sets.items() if h.specs[0].one_point}
     print(f"mesh: {mesh.n_hex} hexahedra, {mesh.n_nodes} nodes, {sets['incompatible_modes'].K.shape[0]} element "
           f"types; affine types of the one-point element: {affine}")

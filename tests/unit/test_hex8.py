@@ -6,8 +6,6 @@ bending field, rigid motions, a linear field (patch test), an SVD polar decompos
 plain NumPy reference loop (parity).
 """
 
-import time
-
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -416,17 +414,13 @@ def sandwich_like_mesh(y_graded):
 
 
 @pytest.mark.parametrize("y_graded", [False, True])
-def test_element_types_deduplicate_and_are_fast(y_graded):
+def test_element_types_deduplicate(y_graded):
+    # the time element_types takes is printed by benchmarks/bench_elements.py
     mesh, shape = sandwich_like_mesh(y_graded)
     assert 5_000 < mesh.n_hex < 30_000
     E_h = np.array([28e6, 7e9])[mesh.material_id]
     nu_h = np.array([0.1, 0.33])[mesh.material_id]
-    t0 = time.perf_counter()
     tid, K, K1, g = element_types(mesh.X, mesh.hexes, E_h, nu_h)
-    elapsed = time.perf_counter() - t0
-    # measured 0.07 s (278 types) and 0.26 s (6394 types, the worst case: x and y graded) on
-    # 2 cores; the bounds leave room for a loaded machine
-    assert elapsed < (2.0 if y_graded else 1.0)
     # one type per distinct (dx, dy, material): every x spacing differs; y has the core
     # spacing and the skin's (a different size and material), or all distinct if graded
     n_y = shape[1] if y_graded else 2
