@@ -58,7 +58,8 @@ class Workspace:
     (n_c, 4); the reaction of each constraint (n_constraints,) [N]; the force DOFs fd_node,
     fd_comp, fd_force (n_fd,), fd_ids, fd_lo, fd_last (the last entry of each DOF), fd_w;
     force_dofs ((ids, component) per force); parts (n_chunks, 2); contact : the rigid bodies'
-    ContactArrays (ldem.dynamics.contact).
+    ContactArrays (ldem.dynamics.contact); cn_node, cn_lo : the contact nodes chunk by chunk,
+    each node once (chunk c: cn_node[cn_lo[c]:cn_lo[c + 1]]).
     """
 
     part: Partition
@@ -98,6 +99,8 @@ class Workspace:
     force_dofs: tuple
     parts: np.ndarray
     contact: ContactArrays
+    cn_node: np.ndarray
+    cn_lo: np.ndarray
 
     @property
     def n_chunks(self) -> int:
@@ -134,6 +137,9 @@ class Workspace:
         bar_home[bars.ids[home]] = home
         c_ids, c_lo = part.dofs(c_node)
         fd_ids, fd_lo = part.dofs(fd_node)
+        contact = ContactArrays.of(model)
+        touched = np.unique(contact.ids)
+        cn_ids, cn_lo = part.dofs(touched)
         table, kind, rec = model.bars.kernel_data()
         rows = part.n_rows
         viscous = model.hexes.has_viscous
@@ -150,7 +156,7 @@ class Workspace:
             fd_node=fd_node, fd_comp=fd_comp, fd_force=fd_force, fd_ids=fd_ids, fd_lo=fd_lo, fd_last=fd_last,
             fd_w=np.zeros(len(fd_node)), force_dofs=tuple((model.node_sets[f.node_set], f.component)
                                                           for f in model.forces),
-            parts=np.zeros((n_chunks, 2)), contact=ContactArrays.of(model))
+            parts=np.zeros((n_chunks, 2)), contact=contact, cn_node=touched[cn_ids], cn_lo=cn_lo)
 
     # --- the kernels' argument groups ----------------------------------------------------
 
@@ -340,7 +346,8 @@ def advance(model, state: State, dt: float, n: int, work: Workspace, *, alpha: f
     acc = np.array([state.work_external, state.work_damping, state.work_hourglass_damping, peak[0], peak[1],
                     state.work_friction])
     a = w.contact
-    contact = (a.ids, a.lo, a.k, a.body, *centre_steps(model, steps, dt), state.theta, a.f, state.anchor, a.fc, a.out)
+    contact = (a.ids, a.lo, a.k, a.body, *centre_steps(model, steps, dt), state.theta, a.f, state.anchor, a.fc, a.out,
+               w.cn_node, w.cn_lo)
     w.load(state)
     in_b = advance_steps(state.step, n, dt, alpha, w.xa, w.xb, w.va, w.vb, w.bufs, w.nodes, w.ghosts, w.bars(model),
                          w.matrix_hexes(model), w.vector_hexes(model), w.cons(state), w.loads, w.reaction, group_u,

@@ -59,8 +59,11 @@ def advance_steps(first, n, dt, alpha, xa, xb, va, vb, bufs, nodes, ghosts, bars
     step [m]; f_vals (n, n_forces) each node's share of each force load at the start of each
     step [N]; loaded : the model has force loads; measure = (group, factor, values): the load
     of a step is factor x the reaction of constraint ``group``, or (group -1) factor x
-    values[k] (n,); acc (5,) [work_external, work_damping, work_hourglass_damping, peak load,
-    time of the peak] added to / updated.
+    values[k] (n,); contact : the rigid bodies' arrays of ldem.kernels.contact.contact_step (the
+    centres per step), then cn_node, cn_lo: the contact nodes of each chunk, each node once
+    (chunk c: cn_node[cn_lo[c]:cn_lo[c + 1]]), the only rows the contact forces load; acc (6,)
+    [work_external, work_damping, work_hourglass_damping, peak load, time of the peak, work of
+    the slip] added to / updated.
     """
     f, f_hg = bufs
     ab, table, rec, hist, crush, brk, bar_lo, law = bars
@@ -70,9 +73,8 @@ def advance_steps(first, n, dt, alpha, xa, xb, va, vb, bufs, nodes, ghosts, bars
     ghost_node, ghost_lo, n_nodes = ghosts
     c_group, c_out = cons[3], cons[8]
     group, factor, values, m_body, m_column = measure
-    c_ids, c_lo, c_k, c_body, c_at, c_before, c_after, thetas, f_c, anchor, c_fc, c_outs = contact
+    c_ids, c_lo, c_k, c_body, c_at, c_before, c_after, thetas, f_c, anchor, c_fc, c_outs, cn_node, cn_lo = contact
     touching = c_body.shape[0] > 0
-    node_ids, node_lo = nodes[0], nodes[1]
     n_chunks = nodes[1].shape[0] - 1
     parts = np.zeros((n_chunks, 2))
     viscous = f_hg.shape[0] > 0
@@ -95,8 +97,8 @@ def advance_steps(first, n, dt, alpha, xa, xb, va, vb, bufs, nodes, ghosts, bars
             point_chunk(xi, vi, p_nodes, p_lo, p_type, pb, pgamma, pbeta, paffine, pvolume, pKq, pcq, pmoduli, pkind,
                         c, f, f_hg)
             if touching:
-                for j in range(node_lo[c], node_lo[c + 1]):
-                    i = node_ids[j]
+                for j in range(cn_lo[c], cn_lo[c + 1]):
+                    i = cn_node[j]
                     f[i, 0] -= f_c[i, 0]
                     f[i, 1] -= f_c[i, 1]
                     f[i, 2] -= f_c[i, 2]
