@@ -76,8 +76,8 @@ class Kernel:
         st.x[:] = m.X * (1 + 1e-4)
         internal_forces(m, st, self.w)
         w = self.w
-        ab, table, rec, hist, brk, lo, law = w.bars(m)
-        calls = dict(bars=lambda: bar_forces(w.xa, ab, table, rec, hist, brk, lo, 0, law, w.f),
+        ab, table, rec, hist, crush, brk, lo, law = w.bars(m)
+        calls = dict(bars=lambda: bar_forces(w.xa, ab, table, rec, hist, crush, brk, lo, 0, law, w.f),
                      matrix=lambda: hex_forces(w.xa, *w.matrix_hexes(m), w.f),
                      vector=lambda: point_forces(w.xa, w.va, *w.vector_hexes(m), w.f, w.f_hg))
         self.call = calls[part]
