@@ -45,3 +45,15 @@ def test_unknown_key():
 def test_flat_key_of_an_earlier_config_says_where_it_moved():
     (msg,) = problems(lattice_shape=[300, 10, 1])
     assert msg == "scenario.lattice_shape: moved to scenario.lattice.shape"
+
+
+@pytest.mark.parametrize("loading, start", [
+    (dict(device="pad", device_width=0.02, device_edge_radius=0.015), "scenario.loading.device_edge_radius = 0.015 m"),
+    (dict(device="pad", zone_width=0.025), "scenario.loading.zone_width = 0.025 m: only with device = 'bonded'"),
+    (dict(device_rotation="free"), "scenario.loading.device_rotation: only with device"),
+    (dict(support_device="cylinder", support_width=0.01), "scenario.loading.support_width = 0.01 m"),
+    (dict(device="cylinder", device_radius=-0.01), "scenario.loading.device_radius"),
+])
+def test_contact_device_keys(loading, start):
+    """The loading and support devices' keys are checked before anything is built."""
+    assert any(m.startswith(start) for m in problems(loading=loading)), problems(loading=loading)
