@@ -85,18 +85,25 @@ def polar_pair(A, B):
 
 
 @nb.njit(cache=True, inline="always")
+def gather_centre(x, nd, d):
+    """Fills d (8, 3) with the positions x of the nodes nd (8,) and returns their centre
+    (c0, c1, c2) [m]."""
+    c0 = c1 = c2 = 0.0
+    for a in range(8):
+        n = nd[a]
+        d[a, 0], d[a, 1], d[a, 2] = x[n, 0], x[n, 1], x[n, 2]
+        c0 += d[a, 0]
+        c1 += d[a, 1]
+        c2 += d[a, 2]
+    return 0.125 * c0, 0.125 * c1, 0.125 * c2
+
+
+@nb.njit(cache=True, inline="always")
 def deformation_gradient(x, nd, g, dx):
     """F = sum_a (x_a - x_c) g_a^T (9-tuple, row-major) of the element with nodes nd (8,) and
     gradients g (8, 3) [1/m]; fills dx (8, 3) with x_a - x_c. Shared by this kernel (centre
     gradients) and the one-point kernel's general path (its own gradients b)."""
-    c0 = c1 = c2 = 0.0
-    for a in range(8):
-        n = nd[a]
-        dx[a, 0], dx[a, 1], dx[a, 2] = x[n, 0], x[n, 1], x[n, 2]
-        c0 += dx[a, 0]
-        c1 += dx[a, 1]
-        c2 += dx[a, 2]
-    c0, c1, c2 = 0.125 * c0, 0.125 * c1, 0.125 * c2
+    c0, c1, c2 = gather_centre(x, nd, dx)
     f00 = f01 = f02 = f10 = f11 = f12 = f20 = f21 = f22 = 0.0
     for a in range(8):
         d0, d1, d2 = dx[a, 0] - c0, dx[a, 1] - c1, dx[a, 2] - c2
@@ -119,14 +126,7 @@ def _local_displacements(x, X, nd, g, dx, dX, ul):
     """Rotation R (9-tuple, row-major) of the element with nodes nd (8,); fills u_l (24,).
     dx, dX (8, 3) scratch."""
     F = deformation_gradient(x, nd, g, dx)
-    Xc0 = Xc1 = Xc2 = 0.0
-    for a in range(8):
-        n = nd[a]
-        dX[a, 0], dX[a, 1], dX[a, 2] = X[n, 0], X[n, 1], X[n, 2]
-        Xc0 += dX[a, 0]
-        Xc1 += dX[a, 1]
-        Xc2 += dX[a, 2]
-    Xc0, Xc1, Xc2 = 0.125 * Xc0, 0.125 * Xc1, 0.125 * Xc2
+    Xc0, Xc1, Xc2 = gather_centre(X, nd, dX)
     R = _polar(F[0], F[1], F[2], F[3], F[4], F[5], F[6], F[7], F[8])
     for a in range(8):
         d0, d1, d2 = dx[a, 0], dx[a, 1], dx[a, 2]
