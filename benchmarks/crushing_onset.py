@@ -1,11 +1,12 @@
 """Where and at which load the bars of a sandwich panel's crushable lattice first reach their
 crushing strains, from the linear elastic solution (bonded load, ldem.dynamics.statics):
-normal and diagonal bars apart, a diagonal at the first of its own criterion (shear) and its
-module's (the mean of the module's diagonals; docs/calibration.md, "The module criterion")
-(docs/validation.md, "The prediction").
+normal and diagonal bars apart, a diagonal at the first of its own criterion and its module's
+(the module's smallest principal stress at -sigma_c; docs/calibration.md, "The module
+criterion") (docs/validation.md, "The prediction").
 
 Linear statics scales with the load, so a bar's onset load is P_full eps_c / (-eps), P_full the
-load at the config's full displacement and eps the bar's strain there.
+load at the config's full displacement and eps the bar's strain there, and a module's
+P_full sigma_c / (-sigma_3).
 
     python benchmarks/crushing_onset.py [CONFIG] [--loads 3 4 5 6 8 10]    (loads in kN)
 """
@@ -19,6 +20,7 @@ import numpy as np
 
 from ldem.dynamics.statics import solve_linear
 from ldem.io.config import read_toml
+from ldem.kernels.reference import module_stress_ref
 from ldem.scenarios.sandwich import parse_params
 from ldem.scenarios.sandwich.build import bonded_model, panel_parts
 
@@ -37,12 +39,11 @@ def onset_loads(config: Path):
     onset = np.full(len(eps), np.inf)
     ok = np.isfinite(b.eps_c) & (eps < 0)
     onset[ok] = P * b.eps_c[ok] / (-eps[ok])
-    if b.n_modules:   # the module criterion: a module's diagonals crush together at their mean strain eps_cm
-        d = b.module_diagonals()
-        w = b.EA[d] * b.L0[d]
-        mean = (w * eps[d]).sum(axis=1) / w.sum(axis=1)
-        module = np.where(mean < 0, P * b.eps_cm / np.where(mean < 0, -mean, 1.0), np.inf)
-        onset[d] = np.minimum(onset[d], module[:, None])
+    if b.n_modules:   # the module criterion: a module's diagonals crush when a principal stress reaches -sigma_c
+        cm = b.modules
+        s3 = np.linalg.eigvalsh(module_stress_ref(x, m.X, b.nodes, b.L0, b.EA, np.zeros(b.n_bars), cm))[:, 0]
+        module = np.where(s3 < 0, P * cm.sigma_c / np.where(s3 < 0, -s3, 1.0), np.inf)
+        onset[cm.diagonals] = np.minimum(onset[cm.diagonals], module[:, None])
     return p, m, onset, 0.5 * (m.X[b.nodes[:, 0]] + m.X[b.nodes[:, 1]])
 
 

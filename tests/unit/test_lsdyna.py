@@ -448,7 +448,7 @@ def test_a_crushable_lattice_warns_of_reloading_after_crushing_and_of_the_module
     pydyna(text)
     w, modules = report["warnings"]
     assert "materials ['core'] crush in compression" in w and "back into tension" in w
-    assert "module criterion" in modules and "uniaxial states" in modules
+    assert "module criterion" in modules and "uniaxial stress" in modules and "principal stresses" in modules
     assert "linear in compression" not in text
     assert "crush in compression" in next(line for line in text.splitlines() if line.startswith("$ warning:"))
 

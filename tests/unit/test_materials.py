@@ -284,10 +284,9 @@ def test_crushing_strains_are_the_bar_strains_of_uniaxial_stress_sigma_c():
     # Uniaxial stress sigma along z: eps_zz = sigma / E, eps_xx = eps_yy = -nu sigma / E; a
     # normal bar along z takes eps_zz, a diagonal (1, 1, 1) / sqrt(3) the mean of the three.
     m = Material("foam", E=28e6, nu=0.30, rho=40.0, Gf=133.0, sigma_p=0.7e6, sigma_c=0.5e6)
-    normal, diagonal, shear = crushing_strains(m)
+    normal, diagonal = crushing_strains(m)
     assert normal == pytest.approx(0.5e6 / 28e6, rel=1e-15)
     assert diagonal == pytest.approx((1.0 - 2 * 0.30) / 3 * 0.5e6 / 28e6, rel=1e-15)
-    assert shear == pytest.approx(diagonal * 1.30 / 0.30, rel=1e-15)
     # At those strains the stress of a lattice module (eqs. 1-2) is sigma_c: the normal bars
     # carry E eps_c,n / (1 + nu), the diagonals (4 delta / 3) E eps_c,d / (1 + nu).
     sigma = m.E * normal / (1 + m.nu) + 4 * delta(m.nu) / 3 * m.E * diagonal / (1 + m.nu)
@@ -302,15 +301,20 @@ def test_crushable_lattice_bars_get_their_kind_strains_and_others_none():
     lat = cubic_lattice((2, 1, 2), 1e-3)
     cells = np.array([0, 0, 1, 1])[: lat.n_cells]
     bars = lattice_bars(lat, cells, (foam, preset("glue")))
-    normal, diagonal, shear = crushing_strains(foam)
+    normal, diagonal = crushing_strains(foam)
     on = bars.material_id == 0
     assert np.all(bars.eps_c[on & (bars.kind == 0)] == normal)
-    assert np.all(bars.eps_c[on & (bars.kind == 1)] == shear)
-    # the module criterion: each foam module's eight diagonals, none of the glue's
-    d = bars.module_diagonals()
-    assert d.shape == (int(np.sum(cells == 0)), 8) and np.all(bars.eps_cm == diagonal)
+    assert np.all(np.isinf(bars.eps_c[on & (bars.kind == 1)]))     # diagonals crush by their module only
+    # the module criterion: each foam module's eight diagonals, none of the glue's; its edges
+    # and centre links with the module's share of their force
+    cm = bars.modules
+    d = cm.diagonals
+    assert d.shape == (int(np.sum(cells == 0)), 8) and np.all(cm.eps_c == diagonal)
+    assert np.all(cm.sigma_c == foam.sigma_c) and np.allclose(cm.volume, 1e-9, rtol=1e-12)
     assert np.all(bars.material_id[d] == 0) and np.all(bars.kind[d] == 1)
-    assert np.all(bars.module[(bars.kind == 0) | ~on] == -1)
+    has = cm.normals >= 0
+    assert np.all(bars.kind[cm.normals[has]] == 0) and has.sum(axis=1).max() <= 18
+    assert np.all((cm.share[has] > 0) & (cm.share[has] <= 1)) and np.all(cm.share[~has] == 0)
     assert np.all(bars.eps_c_uniaxial()[on & (bars.kind == 1)] == diagonal)
     assert np.all(bars.eps_d[on] == 0.6)
     assert np.all(np.isinf(bars.eps_c[~on])) and np.all(np.isinf(bars.eps_d[~on]))

@@ -1,6 +1,8 @@
-"""Unit tests of the module criterion of crushing (ldem.kernels.modules): the kernel against its
-NumPy reference on random states, through the Workspace's rows (every copy of a diagonal in a
-chunk's halo), its exact dissipation, and the state in checkpoints."""
+"""Unit tests of the module criterion of crushing (ldem.kernels.modules): the closed-form
+eigenproblem against LAPACK, the kernel against its NumPy reference on random states, through
+the Workspace's rows (every copy of a diagonal in a chunk's halo), the return to the cap, the
+module's stress in a homogeneous strain against the lattice's closed form, its exact
+dissipation, and the state in checkpoints."""
 
 from __future__ import annotations
 
@@ -10,19 +12,19 @@ import pytest
 from ldem.dynamics.solver import Watch
 from ldem.dynamics.state import State, elastic_energies
 from ldem.dynamics.step import Workspace, internal_forces
-from ldem.kernels.modules import module_chunk
-from ldem.kernels.reference import module_criterion_ref
+from ldem.kernels.modules import eig_sym3, module_chunk
+from ldem.kernels.reference import module_criterion_ref, module_stress_ref
 from ldem.model import BoundaryConditions, LatticePart, Material, Parts, assemble, cubic_lattice, lattice_bars, preset
 from ldem.run.checkpoint import FORMAT, load_checkpoint, save_checkpoint
 
 L = 1e-3
 
 
-def crushable_block(densification=None, shape=(4, 3, 3)):
+def crushable_block(densification=None, shape=(4, 3, 3), mixed=True):
     core = Material(**{**preset("core").__dict__, "sigma_c": 0.5e6, "densification_strain": densification})
     glue = preset("glue")
     lat = cubic_lattice(shape, L)
-    cells = (np.arange(lat.n_cells) % 3 == 0).astype(np.int64)       # a third of the modules not crushable
+    cells = (np.arange(lat.n_cells) % 3 == 0).astype(np.int64) * mixed   # a third of the modules not crushable
     bars = lattice_bars(lat, cells, (core, glue))
     mass = lat.node_mass(np.array([core.rho, glue.rho])[cells])
     return assemble(Parts((core, glue), LatticePart(lat.X, mass, bars)), None, BoundaryConditions({}))
@@ -35,6 +37,21 @@ def squeezed(model, rng, strain=0.02):
     return x + rng.normal(scale=2e-3 * L, size=x.shape)
 
 
+def test_the_closed_form_eigenproblem_agrees_with_lapack():
+    rng = np.random.default_rng(7)
+    cases = [rng.normal(size=(3, 3)) for _ in range(300)]
+    cases += [np.diag([1.0, 1.0, -2.0]), np.diag([3.0, -1.0, -1.0]), np.eye(3), np.zeros((3, 3)),
+              np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])]
+    for a in cases:
+        a = 0.5 * (a + a.T)
+        out = np.array(eig_sym3(a[0, 0], a[1, 1], a[2, 2], a[0, 1], a[0, 2], a[1, 2]))
+        lam, vec = out[:3], out[3:].reshape(3, 3)
+        scale = max(np.abs(a).max(), 1e-300)
+        np.testing.assert_allclose(lam, np.linalg.eigvalsh(a)[::-1], atol=1e-12 * scale)
+        np.testing.assert_allclose(vec @ vec.T, np.eye(3), atol=1e-10)          # orthonormal
+        np.testing.assert_allclose(vec @ a @ vec.T, np.diag(lam), atol=1e-10 * scale)
+
+
 @pytest.mark.parametrize("densification", [None, 0.02])
 @pytest.mark.parametrize("n_chunks", [1, 3])
 def test_the_kernel_follows_its_reference(densification, n_chunks):
@@ -44,42 +61,69 @@ def test_the_kernel_follows_its_reference(densification, n_chunks):
     rng = np.random.default_rng(3)
     state, work = State.initial(model), Workspace.of(model, n_chunks)
     state.eps_crush[:] = -rng.uniform(0, 0.01, b.n_bars) * np.isfinite(b.eps_c)
-    crush, P = state.eps_crush.copy(), state.eps_crush_module.copy()
-    eps_dm = b.eps_d[b.module_diagonals()[:, 0]]
+    crush, W = state.eps_crush.copy(), state.module_state(model).copy()
+    eps_dm = b.eps_d[b.modules.diagonals[:, 0]]
     for k in range(3):
         state.x[:] = squeezed(model, rng, 0.01 * (k + 1))
         work.f[:] = 0.0
-        crush, P = module_criterion_ref(state.x, b.nodes, b.L0, b.EA, crush, b.module_diagonals(), b.eps_cm, eps_dm,
-                                        P)
+        crush, W = module_criterion_ref(state.x, model.X, b.nodes, b.L0, b.EA, crush, b.modules, eps_dm, W)
         work.load(state)
         modules = work.modules(model, state)
         for c in range(n_chunks):
             module_chunk(np.ascontiguousarray(np.concatenate([state.x, state.x[work.part.ghost_node]])), modules, c)
         work.save_history(state)
-        np.testing.assert_allclose(state.eps_crush_module, P, rtol=1e-12, atol=1e-15)
-        np.testing.assert_allclose(state.eps_crush, crush, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(state.module_work, W, rtol=1e-10, atol=1e-18)
+        np.testing.assert_allclose(state.eps_crush, crush, rtol=1e-10, atol=1e-15)
         rows = work.crush                             # every copy of a diagonal moved with its home row
         np.testing.assert_array_equal(rows, state.eps_crush[work.part.bars.ids])
-    assert np.any(P < 0) and np.all(P <= 0)
+    d = b.modules.diagonals
+    assert np.any(crush[d] < 0) and np.all(W >= 0) and np.any(W > 0)
 
 
-def test_the_dissipation_of_a_module_is_its_plateau_times_its_plastic_strain():
-    # One step of a homogeneous compression past the yield of the modules' mean: after it the
-    # mean elastic strain of each crushed module is -eps_cm, and the crushing energy is
-    # sum(EA L0) eps_cm (-P) (the diagonals' own criterion is not reached).
-    model = crushable_block()
+def lattice_stiffness(m):
+    """The cubic lattice's elastic constants in the lattice's axes (docs/calibration.md):
+    C11 = E (1 - nu) / ((1 + nu)(1 - 2 nu)) (the constrained modulus M), C12 = C44 =
+    nu E / ((1 + nu)(1 - 2 nu)) [Pa]."""
+    c12 = m.nu * m.E / ((1 + m.nu) * (1 - 2 * m.nu))
+    return m.E * (1 - m.nu) / ((1 + m.nu) * (1 - 2 * m.nu)), c12, c12
+
+
+def test_an_interior_module_has_the_lattice_stress_of_a_homogeneous_strain():
+    model = crushable_block(shape=(3, 3, 3), mixed=False)
+    b, m = model.bars, preset("core")
+    eps = 1e-6 * np.array([[3.0, 1.0, -2.0], [1.0, -4.0, 0.5], [-2.0, 0.5, 1.0]])
+    x = model.X + model.X @ eps.T
+    sigma = module_stress_ref(x, model.X, b.nodes, b.L0, b.EA, np.zeros(b.n_bars), b.modules)
+    centre = model.X[b.nodes[b.modules.diagonals[:, 0], 0]]
+    inner = int(np.argmin(np.linalg.norm(centre - 1.5 * L, axis=1)))    # the module in the middle
+    c11, c12, c44 = lattice_stiffness(m)
+    e = np.diag(eps)
+    expected = np.diag(c11 * e + c12 * (e.sum() - e)) + 2 * c44 * (eps - np.diag(e))
+    np.testing.assert_allclose(sigma[inner], expected, rtol=1e-4, atol=1e-4 * np.abs(expected).max())
+
+
+@pytest.mark.parametrize("strain", [[0, 0, 1], [1, 1, 1], [0.3, -0.2, 1.0]])
+def test_one_step_returns_the_smallest_principal_stress_to_the_cap(strain):
+    # A homogeneous compression past the cap (below the normal bars' own): after one step of the
+    # criterion the centre module's smallest principal stress is -sigma_c (exact along a lattice
+    # axis and in a hydrostatic state; to within the change of its direction otherwise), and the
+    # dissipation equals the drop of the elastic energy.
+    model = crushable_block(shape=(3, 3, 3), mixed=False)
     b = model.bars
     state, work = State.initial(model), Workspace.of(model, 1)
-    d = b.module_diagonals()
-    state.x[:] = model.X * (1.0 - 1.5 * b.eps_cm[0])          # every diagonal at -1.5 eps_cm
+    c11 = lattice_stiffness(preset("core"))[0]
+    state.x[:] = model.X - model.X * (np.asarray(strain) * 1.2 * 0.5e6 / c11)
+    before = elastic_energies(model, state)
     internal_forces(model, state, work)
-    P = state.eps_crush_module
-    assert np.allclose(P, -0.5 * b.eps_cm, rtol=1e-6)
-    w = b.EA[d] * b.L0[d]
-    expected = float(np.sum(w.sum(axis=1) * b.eps_cm * -P))
-    normal = (b.kind == 0) & np.isfinite(b.eps_c)
-    assert np.all(state.eps_crush[normal] == 0.0)               # 1.5 eps_cm < eps_c,n: no normal bar crushed
-    assert elastic_energies(model, state)["crushing_J"] == pytest.approx(expected, rel=1e-9)
+    work.save_history(state)
+    sigma = module_stress_ref(state.x, model.X, b.nodes, b.L0, b.EA, state.eps_crush, b.modules)
+    s3 = np.linalg.eigvalsh(sigma)[:, 0]
+    centre = model.X[b.nodes[b.modules.diagonals[:, 0], 0]]
+    inner = int(np.argmin(np.linalg.norm(centre - 1.5 * L, axis=1)))
+    assert s3[inner] == pytest.approx(-0.5e6, rel=1e-9 if strain != [0.3, -0.2, 1.0] else 0.01)
+    after = elastic_energies(model, state)
+    drop = before["elastic_bars_J"] - after["elastic_bars_J"]
+    assert after["crushing_J"] == pytest.approx(drop, rel=1e-9)
 
 
 def test_a_checkpoint_carries_the_modules_state(tmp_path):
@@ -88,19 +132,19 @@ def test_a_checkpoint_carries_the_modules_state(tmp_path):
     state, work = State.initial(model), Workspace.of(model, 1)
     state.x[:] = squeezed(model, rng)
     internal_forces(model, state, work)
-    assert np.any(state.eps_crush_module < 0)
+    assert np.any(state.module_work > 0)
     save_checkpoint(tmp_path / "ck.npz", state, Watch(), dict(format=FORMAT))
     back = load_checkpoint(tmp_path / "ck.npz").state()
-    assert np.array_equal(back.eps_crush_module, state.eps_crush_module)
+    assert np.array_equal(back.module_work, state.module_work)
 
 
-def test_a_state_from_before_the_module_criterion_is_refused_if_its_bars_crushed():
+def test_a_state_from_an_earlier_crushing_law_is_refused_if_its_bars_crushed():
     model = crushable_block()
     state = State.initial(model)
-    old = State(x=state.x, v=state.v, eps_hist=state.eps_hist, break_step=state.break_step, c_vel=state.c_vel,
-                eps_crush=state.eps_crush.copy())
-    assert len(old.module_state(model)) == model.bars.n_modules        # none crushed: virgin modules
+    virgin = State(x=state.x, v=state.v, eps_hist=state.eps_hist, break_step=state.break_step, c_vel=state.c_vel,
+                   eps_crush=state.eps_crush.copy())                 # a checkpoint without module_work
+    assert virgin.module_state(model).shape == (model.bars.n_modules,)   # none crushed: virgin modules
     crushed = State(x=state.x, v=state.v, eps_hist=state.eps_hist, break_step=state.break_step,
                     c_vel=state.c_vel, eps_crush=np.where(np.isfinite(model.bars.eps_c), -1e-3, 0.0))
-    with pytest.raises(ValueError, match="another crushing law"):
+    with pytest.raises(ValueError, match="earlier crushing law"):
         crushed.module_state(model)

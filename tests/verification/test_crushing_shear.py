@@ -5,10 +5,11 @@ criterion").
 Closed form. In simple shear gamma_xz the principal stresses are +-tau (and 0), so a foam that
 yields on its principal stresses (the foam hexahedra, in the spirit of LS-DYNA's MAT_063)
 crushes at tau = sigma_c. In the lattice the normal bars keep their length and the diagonals
-are stretched or shortened by gamma / 3; their mean strain stays 0, so the module criterion is
-off, and the shortened diagonals crush on their own at eps_c,s = eps_c,d (1 + nu) / nu, which is
-tau = sigma_c. After the onset the shortened diagonals hold their force and the stretched ones
-go on: the lattice's tangent is half its shear modulus nu E / ((1 - 2 nu)(1 + nu)).
+are stretched or shortened by gamma / 3; the module's stress has the same principal stresses,
++-tau, so the module criterion crushes it at tau = sigma_c, along the compressed principal
+direction (1, 0, -1) / sqrt(2): only the shortened diagonals flow ((e . n)^2 = 2/3; 0 for
+the stretched ones). After the onset they hold their force and the stretched ones go on: the
+lattice's tangent is half its shear modulus nu E / ((1 - 2 nu)(1 + nu)).
 
 Both blocks are driven through the step's own force kernels (ldem.dynamics.step.
 internal_forces: the module criterion, the bars, the foam) by an affine simple shear, gamma
@@ -86,13 +87,13 @@ def shear_ref(model, gamma_max: float) -> np.ndarray:
     then the bars."""
     b, X = model.bars, model.X
     top = X[:, 2] > H - 0.75 * L + 1e-12
-    hist, crush, P = np.zeros(b.n_bars), np.zeros(b.n_bars), np.zeros(b.n_modules)
-    diagonals, eps_dm = b.module_diagonals(), np.full(b.n_modules, np.inf)
+    hist, crush, W = np.zeros(b.n_bars), np.zeros(b.n_bars), np.zeros(b.n_modules)
+    eps_dm = np.full(b.n_modules, np.inf)
     tau = []
     for g in np.linspace(0.0, gamma_max, STEPS + 1)[1:]:
         x = X.copy()
         x[:, 0] += g * X[:, 2]
-        crush, P = module_criterion_ref(x, b.nodes, b.L0, b.EA, crush, diagonals, b.eps_cm, eps_dm, P)
+        crush, W = module_criterion_ref(x, X, b.nodes, b.L0, b.EA, crush, b.modules, eps_dm, W)
         f, hist, crush = bar_forces_ref(x, b.nodes, b.L0, b.EA, b.eps_p, b.eps_u, hist, int(b.law), crush, b.eps_c,
                                         b.eps_d)
         tau.append(f[top, 0].sum() / H ** 2)
@@ -143,10 +144,79 @@ def test_after_the_onset_the_lattice_stiffens_at_half_its_shear_modulus(curves):
     assert tangent == pytest.approx(0.5 * curves["G"], rel=TOL)
 
 
-def test_the_module_criterion_stays_off_in_shear(curves):
-    # crushing in shear is the diagonals' own: no module's mean strain reached its cap
+def test_in_shear_the_module_crushes_its_shortened_diagonals_only(curves):
     lat = curves["model"]
+    b = lat.bars
     state, work = State.initial(lat), Workspace.of(lat, 1)
     state.x[:, 0] += 2.0 * curves["material"].sigma_c / curves["G"] * lat.X[:, 2]
     internal_forces(lat, state, work)
-    assert np.all(state.eps_crush_module == 0.0) and np.any(state.eps_crush < 0.0)
+    d0 = lat.X[b.nodes[:, 1]] - lat.X[b.nodes[:, 0]]
+    shortened = (b.kind == 1) & (d0[:, 0] * d0[:, 2] < 0)          # u_x = gamma z shortens x z < 0
+    assert np.any(state.eps_crush[shortened] < 0.0) and np.all(state.eps_crush[~shortened] == 0.0)
+    assert np.all(state.module_work > 0.0)
+
+
+def affine_stress(model, grad_max: np.ndarray, steps: int = STEPS) -> np.ndarray:
+    """(steps, 3, 3) [Pa] the block's stress along the affine path x = X + s grad_max X, s from
+    0 to 1, through the step's force kernels. Foam hexahedra: sigma_ij the j-force on the
+    nodes beyond the plane x_i = H - 3L/4 over the cross-section. Lattice: the traction on the
+    mid-plane x_i = H / 2 + L / 4 from the forces of the bars that cross it (the faces' modules
+    lack the centre links across the face, so a plane near a face reads their boundary layer)."""
+    state, work = State.initial(model), Workspace.of(model, 1)
+    X = model.X
+    b = model.bars
+    out = []
+    for s in np.linspace(0.0, 1.0, steps + 1)[1:]:
+        state.x[:] = X + s * X @ grad_max.T
+        work.f[:] = 0.0
+        internal_forces(model, state, work)
+        work.save_history(state)
+        if b.n_bars:
+            d = state.x[b.nodes[:, 1]] - state.x[b.nodes[:, 0]]
+            length = np.linalg.norm(d, axis=1)
+            force = b.EA * (length / b.L0 - 1.0 - state.eps_crush) / length        # f / l
+            sig = np.empty((3, 3))
+            for i in range(3):
+                lo, hi = X[b.nodes[:, 0], i], X[b.nodes[:, 1], i]
+                cut = 0.5 * H + 0.25 * L
+                crossing = (np.minimum(lo, hi) < cut) & (np.maximum(lo, hi) > cut)
+                sign = np.sign(hi - lo)[crossing]
+                sig[i] = (force[crossing, None] * d[crossing] * sign[:, None]).sum(axis=0) / H ** 2
+        else:
+            f = work.f[:model.n_nodes]
+            sig = np.array([[f[X[:, i] > H - 0.75 * L + 1e-12, j].sum() for j in range(3)] for i in range(3)]) / H ** 2
+        out.append(sig)
+        state.step += 1
+    return np.array(out)
+
+
+def principal_onset(sigma: np.ndarray) -> float:
+    """The smallest principal stress [Pa] before the first increment whose rate falls 10 %
+    below the first one."""
+    s3 = np.linalg.eigvalsh(0.5 * (sigma + sigma.transpose(0, 2, 1)))[:, 0]
+    rate = np.diff(np.concatenate([[0.0], s3]))
+    i = int(np.argmax(rate > 0.9 * rate[0]))          # s3 < 0 decreases: the rate is negative
+    assert i > 0
+    return float(s3[i - 1])
+
+
+#: affine paths (displacement gradients over e = 2 sigma_c / E): uniaxial strain, with a simple
+#: shear as large or half as large, and hydrostatic compression
+PATHS = {"uniaxial strain": [[0, 0, 0], [0, 0, 0], [0, 0, -1]],
+         "uniaxial strain + shear": [[0, 0, 1], [0, 0, 0], [0, 0, -1]],
+         "uniaxial strain + half shear": [[0, 0, 0.5], [0, 0, 0], [0, 0, -1]],
+         "hydrostatic": [[-1, 0, 0], [0, -1, 0], [0, 0, -1]]}
+
+
+@pytest.mark.parametrize("path", PATHS)
+@pytest.mark.parametrize("block", ["lattice", "foam"])
+def test_compression_crushes_when_the_smallest_principal_stress_reaches_sigma_c(block, path):
+    # The principal stresses of the lattice (C11, C12, C44 of the cubic lattice) and of the foam
+    # hexahedra (isotropic) differ along a path, but both criteria cap the smallest principal
+    # stress at -sigma_c: the lattice's module criterion and the foam's MAT_063. (A criterion
+    # on the module's mean diagonal strain crushed confined compression at (1 - nu) / (1 + nu)
+    # sigma_c and hydrostatic compression at sigma_c / 3.)
+    model, m = lattice_block() if block == "lattice" else foam_block()
+    e = 2.0 * m.sigma_c / m.E
+    sigma = affine_stress(model, e * np.array(PATHS[path], float), steps=200)
+    assert principal_onset(sigma) == pytest.approx(-m.sigma_c, rel=TOL)

@@ -32,7 +32,7 @@ from ldem.model.materials import XPS_SIGMA_C
 from ldem.model.mesh import HexMesh, structured_hex_mesh
 from ldem.model.tie import Tie
 
-ARRAYS = ("x", "v", "eps_hist", "break_step", "c_vel", "eps_crush", "eps_crush_module")
+ARRAYS = ("x", "v", "eps_hist", "break_step", "c_vel", "eps_crush", "module_work")
 WORKS = ("work_external", "work_damping", "work_hourglass_damping")
 
 
@@ -114,7 +114,7 @@ def test_driver_is_step_repeated_bit_for_bit_with_crushing(n_chunks):
     ref, ref_peak = by_steps(model, dt, 900, n_chunks, 2e3)
     got, peak = by_driver(model, dt, [1, 2, 397, 500], n_chunks, 2e3)
     assert np.count_nonzero(ref.eps_crush < 0) > 0              # bars crushed within the steps compared
-    assert np.count_nonzero(ref.eps_crush_module < 0) > 0       # and modules (ldem.kernels.modules)
+    assert np.count_nonzero(ref.module_work > 0) > 0            # and modules (ldem.kernels.modules)
     for name in ARRAYS:
         np.testing.assert_array_equal(getattr(got, name), getattr(ref, name), err_msg=name)
     for name in WORKS + ("step", "t"):
@@ -126,7 +126,7 @@ def test_crushing_does_not_depend_on_the_number_of_chunks():
     model, dt = hybrid_model(sigma_c=XPS_SIGMA_C)
     one, _ = by_driver(model, dt, [400, 500], 1, 2e3)
     three, _ = by_driver(model, dt, [400, 500], 3, 2e3)
-    assert np.count_nonzero(one.eps_crush_module < 0) > 0
+    assert np.count_nonzero(one.module_work > 0) > 0
     for name in ARRAYS:
         np.testing.assert_array_equal(getattr(three, name), getattr(one, name), err_msg=name)
 

@@ -31,9 +31,9 @@ class State:
     the friction stick points of the contact nodes, body after body (ldem.kernels.contact:
     [xi_x, xi_y] in the body's frame [m], z [m], 1.0 if set); hex_eps_p : (n_foam, 6) plastic
     strain of each crushable-foam hexahedron (ldem.model.foam; tensor shear, corotational frame)
-    [-]; hex_w_p : (n_foam,) its plastic (crushing) work [J]; eps_crush_module : (n_modules,)
-    the compressive plastic strain of each crushable module's mean diagonal strain [-] (<= 0;
-    the module criterion, ldem.kernels.modules); step : n; t : t_n [s];
+    [-]; hex_w_p : (n_foam,) its plastic (crushing) work [J]; module_work : (n_modules,) the work that the
+    module criterion of crushing dissipated in each crushable module [J] (ldem.kernels.modules;
+    it crushes their diagonals); step : n; t : t_n [s];
     work_external, work_damping, work_hourglass_damping : work of the constraints, loads and
     moving rigid bodies, dissipated by damping, and dissipated by viscous hourglass control, up
     to t_n - dt/2 + dt [J]; work_friction : dissipated by friction up to t_n [J];
@@ -50,7 +50,7 @@ class State:
     eps_crush: np.ndarray | None = None
     hex_eps_p: np.ndarray | None = None
     hex_w_p: np.ndarray | None = None
-    eps_crush_module: np.ndarray | None = None
+    module_work: np.ndarray | None = None
     step: int = 0
     t: float = 0.0
     work_external: float = 0.0
@@ -61,9 +61,9 @@ class State:
 
     #: What defines the state (what a checkpoint must hold).
     ARRAYS = ("x", "v", "eps_hist", "break_step", "c_vel", "theta", "anchor", "eps_crush", "hex_eps_p", "hex_w_p",
-              "eps_crush_module")
+              "module_work")
     #: Arrays a checkpoint may lack (written before they existed): their default is taken.
-    OPTIONAL_ARRAYS = ("eps_crush", "hex_eps_p", "hex_w_p", "eps_crush_module")
+    OPTIONAL_ARRAYS = ("eps_crush", "hex_eps_p", "hex_w_p", "module_work")
     SCALARS = ("step", "t", "work_external", "work_damping", "initial_energy", "work_hourglass_damping",
                "work_friction")
 
@@ -78,7 +78,7 @@ class State:
                      break_step=np.full(model.bars.n_bars, -1, np.int64), c_vel=np.zeros(n_c),
                      theta=np.array([c.body.angle for c in contacts], np.float64), anchor=np.zeros((n_cn, 4)),
                      eps_crush=np.zeros(model.bars.n_bars), hex_eps_p=np.zeros((n_foam(model), 6)),
-                     hex_w_p=np.zeros(n_foam(model)), eps_crush_module=np.zeros(model.bars.n_modules))
+                     hex_w_p=np.zeros(n_foam(model)), module_work=np.zeros(model.bars.n_modules))
 
     def __post_init__(self):
         if self.eps_crush is None:   # a state from before crushing existed: no bar crushed
@@ -87,24 +87,23 @@ class State:
             self.hex_eps_p = np.zeros((0, 6))
         if self.hex_w_p is None:
             self.hex_w_p = np.zeros(len(self.hex_eps_p))
-        if self.eps_crush_module is None:   # before the module criterion existed: see module_state
-            self.eps_crush_module = np.zeros(0)
+        if self.module_work is None:   # before the module criterion on principal stresses: see module_state
+            self.module_work = np.zeros(0)
 
     def module_state(self, model) -> np.ndarray:
-        """eps_crush_module sized for the model's crushable modules. A state from before the
-        module criterion starts its modules virgin if no bar had crushed, and is refused if one
-        had (it crushed under another law)."""
+        """module_work sized for the model's crushable modules. A state from before the module
+        criterion on principal stresses (a checkpoint without module_work) starts its modules
+        virgin if no bar had crushed, and is refused if one had (it crushed under another law)."""
         n = model.bars.n_modules
-        if n and not len(self.eps_crush_module):
+        if n and not len(self.module_work):
             if np.any(self.eps_crush < 0.0):
-                raise ValueError("this state's bars crushed before crushable modules had a state of their own "
-                                 "(ldem.kernels.modules): it was computed under another crushing law; start the "
-                                 "run again")
-            self.eps_crush_module = np.zeros(n)
-        if self.eps_crush_module.shape != (n,):   # the kernel does not check bounds
-            raise ValueError(f"state holds eps_crush_module {self.eps_crush_module.shape} for a model with {n} "
-                             "crushable modules: not this model's state")
-        return self.eps_crush_module
+                raise ValueError("this state's bars crushed under an earlier crushing law (before the module "
+                                 "criterion on principal stresses, ldem.kernels.modules); start the run again")
+            self.module_work = np.zeros(n)
+        if self.module_work.shape != (n,):   # the kernel does not check bounds
+            raise ValueError(f"state holds module_work {self.module_work.shape} for a model with {n} crushable "
+                             "modules: not this model's state")
+        return self.module_work
 
     def foam_state(self, model) -> tuple:
         """(hex_eps_p, hex_w_p) sized for the model's crushable hexahedra: a state from before
@@ -134,10 +133,8 @@ def elastic_energies(model, state: State) -> dict:
     if b.n_bars and b.crushes:
         e_bar, d_frac, d_crush = crushing_energies(state.x, b.nodes, b.L0, b.EA, b.eps_p, b.eps_u, state.eps_hist,
                                                    int(b.law), state.eps_crush, b.eps_c, b.eps_d)
-        if b.n_modules:   # the modules' share of eps_crush was dissipated at eps_cm, not at the bar's eps_c
-            d = b.module_diagonals()
-            P = state.module_state(model)[:, None]
-            d_crush += float(np.sum(b.EA[d] * b.L0[d] * (b.eps_cm[:, None] - b.eps_c[d]) * -P))
+        if b.n_modules:   # the diagonals of crushable modules crush by the module criterion: its work
+            d_crush += float(np.sum(state.module_state(model)))
     e_hex = e_hg = 0.0
     m, p, q = h.matrix_group, h.point_group, h.modes_group
     if m.n_hex:

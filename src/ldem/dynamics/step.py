@@ -63,8 +63,9 @@ class Workspace:
     force_dofs ((ids, component) per force); parts (n_chunks, 2); contact : the rigid bodies'
     ContactArrays (ldem.dynamics.contact); cn_node, cn_lo : the contact nodes chunk by chunk,
     each node once (chunk c: cn_node[cn_lo[c]:cn_lo[c + 1]]); module_rows : the crushable
-    modules' static arrays of ldem.kernels.modules (dnodes, drow, copy_lo, copies, eps_cm,
-    eps_dm, m_lo: the modules of each chunk), zero rows without them.
+    modules' static arrays of ldem.kernels.modules (dnodes, dref, drow, copy_lo, copies, nnodes,
+    nref, nrow, ncoef, inv_volume, sigma_c, eps_dm, m_lo: the modules of each chunk), zero rows
+    without them.
     """
 
     part: Partition
@@ -163,7 +164,7 @@ class Workspace:
             fd_w=np.zeros(len(fd_node)), force_dofs=tuple((model.node_sets[f.node_set], f.component)
                                                           for f in model.forces),
             parts=np.zeros((n_chunks, 2)), contact=contact, cn_node=touched[cn_ids], cn_lo=cn_lo,
-            module_rows=_module_rows(model.bars, bars.ids, bar_home, n_chunks))
+            module_rows=_module_rows(model.bars, model.X, bars.ids, bar_home, n_chunks))
 
     # --- the kernels' argument groups ----------------------------------------------------
 
@@ -193,10 +194,12 @@ class Workspace:
 
     def modules(self, model, state: State) -> tuple:
         """The arguments of ldem.kernels.modules.module_chunk: the crushable modules' arrays, the
-        bar rows and the modules' plastic strains (state.eps_crush_module, advanced in place)."""
-        dnodes, drow, copy_lo, copies, eps_cm, eps_dm, m_lo = self.module_rows
-        P = state.module_state(model) if len(eps_cm) else np.zeros(0)
-        return dnodes, drow, copy_lo, copies, self.ab, self.bar_table, self.crush, eps_cm, eps_dm, P, m_lo
+        bar rows and the modules' state (state.module_state: advanced in place)."""
+        dnodes, dref, drow, copy_lo, copies, nnodes, nref, nrow, ncoef, inv_volume, sigma_c, eps_dm, m_lo = \
+            self.module_rows
+        W = state.module_state(model)
+        return (dnodes, dref, drow, copy_lo, copies, nnodes, nref, nrow, ncoef, inv_volume, self.ab, self.bar_table,
+                self.crush, sigma_c, eps_dm, W, m_lo)
 
     def matrix_hexes(self, model) -> tuple:
         h, m = model.hexes, self.part.matrix
@@ -245,10 +248,17 @@ _NO_FOAM = (np.zeros((0, 8), np.int64), np.zeros((0, 8, 3)), np.zeros(0), np.zer
             np.zeros((0, 6)), np.zeros(0))
 
 
-def _module_rows(bars, row_bar, bar_home, n_chunks: int) -> tuple:
+def _module_rows(bars, X, row_bar, bar_home, n_chunks: int) -> tuple:
     """The static arrays of the crushable modules (Workspace.module_rows) from the BarSet, the
-    bar of each row (r,) and the home row of each bar (n_bars,)."""
-    diag = bars.module_diagonals()
+    reference positions X (n_nodes, 3) [m], the bar of each row (r,) and the home row of each
+    bar (n_bars,)."""
+    cm = bars.modules
+    if cm is None:
+        z = np.zeros(0)
+        return (np.zeros((0, 8, 2), np.int64), np.zeros((0, 8, 3)), np.zeros((0, 8), np.int64), np.zeros(1, np.int64),
+                np.zeros(0, np.int64), np.zeros((0, 18, 2), np.int64), np.zeros((0, 18, 3)), np.zeros((0, 18), np.int64),
+                np.zeros((0, 18)), z, z, z, np.zeros(n_chunks + 1, np.int64))
+    diag = cm.diagonals
     n_mod = len(diag)
     flat = diag.reshape(-1)
     order = np.argsort(row_bar, kind="stable")
@@ -256,11 +266,17 @@ def _module_rows(bars, row_bar, bar_home, n_chunks: int) -> tuple:
     count = np.bincount(row_bar, minlength=bars.n_bars)[flat]
     copy_lo = np.concatenate([[0], np.cumsum(count)]).astype(np.int64)
     copies = order[np.repeat(first, count) + np.arange(copy_lo[-1]) - np.repeat(copy_lo[:-1], count)]
-    eps_dm = bars.eps_d[diag[:, 0]] if n_mod else np.zeros(0)
-    eps_cm = bars.eps_cm if n_mod else np.zeros(0)
+    has = cm.normals >= 0
+    safe = np.where(has, cm.normals, 0)
+    nrow = np.where(has, bar_home[safe], -1).astype(np.int64)
+    ncoef = np.where(has, cm.share, 0.0) / cm.volume[:, None]
     m_lo = np.linspace(0, n_mod, n_chunks + 1).round().astype(np.int64)
-    return (np.ascontiguousarray(bars.nodes[diag]).astype(np.int64), bar_home[diag].astype(np.int64), copy_lo,
-            copies.astype(np.int64), np.asarray(eps_cm, np.float64), np.ascontiguousarray(eps_dm, np.float64), m_lo)
+    ref = X[bars.nodes[:, 1]] - X[bars.nodes[:, 0]]
+    return (np.ascontiguousarray(bars.nodes[diag]).astype(np.int64), np.ascontiguousarray(ref[diag]),
+            bar_home[diag].astype(np.int64), copy_lo, copies.astype(np.int64),
+            np.ascontiguousarray(bars.nodes[safe]).astype(np.int64), np.ascontiguousarray(ref[safe]), nrow,
+            np.ascontiguousarray(ncoef), 1.0 / cm.volume, np.asarray(cm.sigma_c, np.float64),
+            np.ascontiguousarray(bars.eps_d[diag[:, 0]], np.float64), m_lo)
 
 
 def _cat(arrays) -> np.ndarray:
@@ -290,7 +306,7 @@ def internal_forces(model, state: State, work: Workspace) -> None:
     w.xa[n:] = w.xa[gn]                    # the ghost rows (ldem.kernels.owned)
     w.va[n:] = w.va[gn]
     modules = w.modules(model, state)
-    n_modules = len(modules[9])
+    n_modules = modules[-1][-1]     # m_lo[-1]
     if n_modules:                   # the module criterion, before the bars (ldem.kernels.modules)
         module_range(w.xa, *modules[:-1], 0, n_modules)
     ab, table, rec, hist, crush, brk, lo, law = w.bars(model)

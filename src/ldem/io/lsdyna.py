@@ -416,10 +416,11 @@ def _report(model, settings, dt, u, sc, m_lat, lcint, ms) -> dict:
                         "back into tension follows the curve's tension branch from the origin in LS-DYNA (S06 shifts "
                         "only its unloading line), in ldem the whole tension law shifted by its crushed strain")
     if model.bars.n_modules:
-        warnings.append(f"{model.bars.n_modules} lattice modules crush by the module criterion (their diagonals' "
-                        "mean strain, and each diagonal alone in shear): a discrete beam crushes on its own, so the "
-                        "deck gives each diagonal the module's yield strain, which holds in uniaxial states and "
-                        "crushes a sheared lattice at nu / (1 + nu) sigma_c instead of sigma_c (docs/calibration.md)")
+        warnings.append(f"{model.bars.n_modules} lattice modules crush by the module criterion (the module's "
+                        "principal stresses): a discrete beam crushes on its own, so the deck gives each diagonal "
+                        "its strain at sigma_c in uniaxial stress, which holds there and crushes a sheared lattice "
+                        "at nu / (1 + nu) sigma_c instead of sigma_c and a confined one before sigma_c "
+                        "(docs/calibration.md)")
     if model.foam is not None:
         foam = sorted({model.materials[i].name for i in model.hexes.material_id[model.foam.ids]})
         warnings.append(f"{model.foam.n_foam} one_point hexahedra of materials {foam} are crushable foam (sigma_c): "

@@ -21,8 +21,8 @@ Crushing leaves a compressive plastic strain eps_pc <= 0 (``eps_crush``, never i
 law of tension (either law) acts on the strain measured from it, eps - eps_pc, so that a crushed
 bar unloads and reloads with EA from its crushed length, without a jump of force, and a broken
 bar stays broken. Without crushing (eps_crush of length 0) the kernel runs the plain law. A
-crushable module's diagonals also crush together (ldem.kernels.modules, run before this kernel:
-it lowers their eps_crush), and their own eps_c is the strain of the shear criterion.
+crushable module's diagonals crush by the module's principal stresses (ldem.kernels.modules, run
+before this kernel: it lowers their eps_crush); their own eps_c is inf.
 
 The force kernel reads per bar 12 bytes of ids (its nodes, and its row of a small table of the
 distinct L0, 1 / L0, EA, eps_c, eps_D) and 16 bytes of its own (eps_u and the softening slope
@@ -239,6 +239,6 @@ def crushing_energies(x, bars, L0, EA, eps_p, eps_u, eps_hist, law, eps_crush, e
             e = 0.5 * EA[i] * L0[i] * s * s   # compression unloads with EA under either law
         elastic += e
         fracture += d
-        if pc < 0.0:
+        if pc < 0.0 and eps_c[i] < np.inf:   # (a crushable module's diagonals: its own work)
             crushing += EA[i] * L0[i] * eps_c[i] * (-pc)
     return elastic, fracture, crushing

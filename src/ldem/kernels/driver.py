@@ -110,7 +110,7 @@ def advance_steps(first, n, dt, alpha, xa, xb, va, vb, bufs, nodes, ghosts, bars
     f, f_hg = bufs
     fo_nodes, fo_b, fo_volume, fo_elastic, fo_strength, fo_eps_p, fo_w_p = foam
     crushable = fo_nodes.shape[0] > 0
-    n_modules = modules[9].shape[0]
+    n_modules = modules[-1][-1]
     fd_last, fd_w = loads[5], loads[6]
     c_group, c_out = cons[3], cons[8]
     group, factor, values, m_body, m_column = measure

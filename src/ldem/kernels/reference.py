@@ -191,17 +191,51 @@ def foam_update_ref(eps, eps_p, E, nu, sig_c, sig_t, eps_d=np.inf):
     return sig, new, float(np.sum(sig * (new - np.asarray(eps_p, float)) * weight))
 
 
-def module_criterion_ref(x, nodes, L0, EA, eps_crush, diagonals, eps_cm, eps_dm, P):
-    """NumPy reference of :func:`module_range` on the model's bars: nodes (n_bars, 2), L0 [m],
-    EA [N], eps_crush (n_bars,) [-]; diagonals (n_mod, 8) bar ids; eps_cm, eps_dm, P (n_mod,).
-    Returns (new eps_crush, new P)."""
-    d = diagonals
-    eps = np.linalg.norm(x[nodes[d, 1]] - x[nodes[d, 0]], axis=-1) / L0[d] - 1.0
+def module_stress_ref(x, X, nodes, L0, EA, eps_crush, modules) -> np.ndarray:
+    """(n_mod, 3, 3) [Pa] the stress of each crushable module (ldem.model.bars.CrushableModules)
+    at the positions x, X the reference positions [m]: the virial (1 / V) sum_b w_b EA_b
+    (eps_b - eps_pc,b) sym(e_b D_b^T) of its diagonals, edges and centre links
+    (ldem.kernels.modules)."""
+    d, nrm = modules.diagonals, modules.normals
+    vec = x[nodes[:, 1]] - x[nodes[:, 0]]
+    ref = X[nodes[:, 1]] - X[nodes[:, 0]]
+    length = np.linalg.norm(vec, axis=1)
+    force = EA * (length / L0 - 1.0 - eps_crush)
+    dyad = vec[:, :, None] / length[:, None, None] * ref[:, None, :]
+    dyad = 0.5 * (dyad + dyad.transpose(0, 2, 1))
+    has = nrm >= 0
+    sn = np.where(has, nrm, 0)
+    return (np.einsum("mi,mijk->mjk", np.where(has, modules.share, 0.0) * force[sn], dyad[sn])
+            + np.einsum("mi,mijk->mjk", force[d], dyad[d])) / modules.volume[:, None, None]
+
+
+def module_criterion_ref(x, X, nodes, L0, EA, eps_crush, modules, eps_dm, W):
+    """NumPy reference of :func:`module_range` on the model's bars: x, X (n_nodes, 3) the
+    positions and the reference positions [m], nodes (n_bars, 2), L0 [m],
+    EA [N], eps_crush (n_bars,) [-]; modules: ldem.model.bars.CrushableModules; eps_dm (n_mod,)
+    [-]; W (n_mod,) [J]. Returns (new eps_crush, new W)."""
+    d = modules.diagonals
+    out, W = np.array(eps_crush, float), np.array(W, float)
+    vec = x[nodes[:, 1]] - x[nodes[:, 0]]
+    length = np.linalg.norm(vec, axis=1)
+    eps = length / L0 - 1.0
+    s = eps - out
+    ref = X[nodes[:, 1]] - X[nodes[:, 0]]
+    sigma = module_stress_ref(x, X, nodes, L0, EA, out, modules)
     w = EA[d] * L0[d]
-    mean = (w * eps).sum(axis=1) / w.sum(axis=1)
-    mean_el = (w * (eps - eps_crush[d])).sum(axis=1) / w.sum(axis=1)
-    cap = np.minimum(mean + eps_dm, 0.0) - eps_cm
-    step = np.minimum(mean_el - cap, 0.0)
-    out = np.array(eps_crush, float)
-    out[d] += step[:, None]
-    return out, P + step
+    mean = (w * eps[d]).sum(axis=1) / w.sum(axis=1)
+    for m in range(len(d)):
+        if mean[m] < -eps_dm[m]:
+            continue
+        lam, vecs = np.linalg.eigh(sigma[m])
+        cap = -modules.sigma_c[m]
+        if lam[0] >= cap:
+            continue
+        n = vecs[:, 0]                                                   # the smallest principal stress's
+        en = vec[d[m]] @ n / length[d[m]]                                # e_i . n
+        proj2 = en ** 2
+        K = float(np.sum(EA[d[m]] * en ** 3 * (ref[d[m]] @ n))) / modules.volume[m]
+        inc = np.where(s[d[m]] < 0.0, np.maximum(proj2 * (lam[0] - cap) / K, s[d[m]]), 0.0)
+        W[m] += float(np.sum(EA[d[m]] * L0[d[m]] * inc * (s[d[m]] - 0.5 * inc)))
+        out[d[m]] += inc
+    return out, W

@@ -5,8 +5,8 @@ axial stiffness EA of its modules (edges in parallel, centre links in series, eq
 the strains eps_p, eps_u of eqs. 12-13 from its own G_f (a random field, or the mean), and,
 when its material has a crushing stress sigma_c, the compressive yield strain eps_c of its kind
 (ldem.model.materials.crushing_strains) and the densification strain of its material. A
-crushable module's eight diagonals also crush together, when their mean strain reaches the
-module's yield strain (the module criterion, docs/calibration.md).
+crushable module's diagonals also crush by the module's principal stresses (the module criterion,
+docs/calibration.md; the modules are described by :class:`CrushableModules`).
 """
 
 from __future__ import annotations
@@ -18,10 +18,35 @@ from dataclasses import dataclass
 import numpy as np
 
 from ldem.kernels.bars import bar_data
-from ldem.model.lattice import Lattice
-from ldem.model.materials import DIAGONAL, NU_RANGE, BarLaw, bar_strains, calibrate, crushing_strains
+from ldem.model.lattice import DIAG, EDGE, Lattice
+from ldem.model.materials import DIAGONAL, NU_RANGE, BarLaw, bar_strains, calibrate, crushing_strains, normal_area
 
 log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True, eq=False)
+class CrushableModules:
+    """The crushable modules of a lattice, for the module criterion (ldem.kernels.modules;
+    docs/calibration.md, "The module criterion"). SI units; n modules.
+
+    diagonals (n, 8) int64: the bar ids of each module's diagonals; normals (n, 18) int64: the
+    bar ids of its 12 edges and 6 centre links (-1 where the body's face has no link); share
+    (n, 18) [-]: the module's share of each normal bar's force (an edge E A_n / 4 over the
+    bar's EA, a link 1/2: half of its length); volume (n,) [m^3]; sigma_c (n,) [Pa]: the
+    crushing stress, the cap of each principal stress; eps_c (n,) [-]: the diagonals' strain
+    at sigma_c in uniaxial stress along a lattice axis (eps_c,d, what the LS-DYNA export writes).
+    """
+
+    diagonals: np.ndarray
+    normals: np.ndarray
+    share: np.ndarray
+    volume: np.ndarray
+    sigma_c: np.ndarray
+    eps_c: np.ndarray
+
+    @property
+    def n_modules(self) -> int:
+        return len(self.sigma_c)
 
 
 @dataclass(frozen=True, eq=False)
@@ -33,9 +58,7 @@ class BarSet:
     material); Gf (n_bars,) [J/m^2] the fracture energy of each bar; law: the bar law;
     eps_c, eps_d (n_bars,) [-] the compressive yield and densification strains of each bar
     on its own (inf: none), or None when no bar crushes (the law is linear in compression);
-    module (n_bars,) int64 the crushable module of each of its diagonals (-1: none) and
-    eps_cm (n_modules,) [-] the yield strain of the mean of each such module's diagonals (the
-    module criterion; its densification strain is that of its diagonals), or None.
+    modules: the crushable modules of the module criterion, or None.
     """
 
     nodes: np.ndarray
@@ -49,8 +72,7 @@ class BarSet:
     law: BarLaw = BarLaw.RESIDUAL
     eps_c: np.ndarray | None = None
     eps_d: np.ndarray | None = None
-    module: np.ndarray | None = None
-    eps_cm: np.ndarray | None = None
+    modules: CrushableModules | None = None
 
     @property
     def n_bars(self) -> int:
@@ -59,26 +81,18 @@ class BarSet:
     @property
     def n_modules(self) -> int:
         """The number of crushable modules (the module criterion)."""
-        return 0 if self.eps_cm is None else len(self.eps_cm)
-
-    def module_diagonals(self) -> np.ndarray:
-        """(n_modules, 8) int64: the bar ids of each crushable module's diagonals."""
-        if not self.n_modules:
-            return np.zeros((0, 8), np.int64)
-        on = np.flatnonzero(self.module >= 0)
-        ids = on[np.argsort(self.module[on], kind="stable")].reshape(-1, 8)
-        return ids
+        return 0 if self.modules is None else self.modules.n_modules
 
     def eps_c_uniaxial(self) -> np.ndarray | None:
-        """(n_bars,) [-] each bar's yield strain of uniaxial states along a lattice axis, where
+        """(n_bars,) [-] each bar's yield strain of uniaxial stress along a lattice axis, where
         all diagonals of a module shorten alike: eps_c, and for a crushable module's diagonals
-        the module's eps_cm; None when no bar crushes."""
+        the module's eps_c,d; None when no bar crushes."""
         if self.eps_c is None:
             return None
-        if not self.n_modules:
-            return self.eps_c
-        on = self.module >= 0
-        return np.where(on, self.eps_cm[np.where(on, self.module, 0)], self.eps_c)
+        out = np.array(self.eps_c, float)
+        if self.n_modules:
+            out[self.modules.diagonals] = self.modules.eps_c[:, None]
+        return out
 
     @property
     def crushes(self) -> bool:
@@ -144,7 +158,6 @@ def lattice_bars(lattice: Lattice, cell_material, materials, gf_of_bar=None,
     crushes = any(materials[i].sigma_c is not None for i in cals)
     eps_c = np.full(lattice.n_bars, np.inf) if crushes else None
     eps_d = np.full(lattice.n_bars, np.inf) if crushes else None
-    cell_eps_cm = np.full(lattice.n_cells, np.inf)
     for i, cal in cals.items():
         sel = mat == i
         Gf[sel] = gf_of_bar(i, mid[sel]) if gf_of_bar is not None else materials[i].Gf
@@ -152,20 +165,50 @@ def lattice_bars(lattice: Lattice, cell_material, materials, gf_of_bar=None,
         eps_p[sel], eps_u[sel] = bar_strains(Gf[sel], cal.d_eq, materials[i].E, ratio, lattice.rest_length[sel])
         if crushes and materials[i].sigma_c is not None:
             strains = crushing_strains(materials[i])
-            eps_c[sel] = np.where(diag[sel], strains.diagonal_shear, strains.normal)
-            cell_eps_cm[cell_material == i] = strains.diagonal
+            eps_c[sel] = np.where(diag[sel], np.inf, strains.normal)     # diagonals: the module criterion
             if materials[i].densification_strain is not None:
                 eps_d[sel] = materials[i].densification_strain
-    module = eps_cm = None
-    if crushes:
-        cell = np.where(diag, lattice.bar_cells[:, 0], -1)
-        cell[diag] = np.where(np.isfinite(cell_eps_cm[cell[diag]]), cell[diag], -1)
-        cells, module = np.unique(cell, return_inverse=True)
-        module = module.reshape(-1) - (1 if cells[0] < 0 else 0)
-        eps_cm = cell_eps_cm[cells[cells >= 0]]
+    modules = crushable_modules(lattice, cell_material, materials, EA) if crushes else None
     return BarSet(nodes=lattice.bars.copy(), L0=lattice.rest_length.copy(), EA=EA, eps_p=eps_p,
                   eps_u=eps_u, kind=lattice.bar_kind.copy(), material_id=mat.astype(np.int32),
-                  Gf=Gf, law=BarLaw(law), eps_c=eps_c, eps_d=eps_d, module=module, eps_cm=eps_cm)
+                  Gf=Gf, law=BarLaw(law), eps_c=eps_c, eps_d=eps_d, modules=modules)
+
+
+def crushable_modules(lattice: Lattice, cell_material, materials, EA) -> CrushableModules | None:
+    """The modules of ``lattice`` whose material has a crushing stress, with their bars and
+    shares (:class:`CrushableModules`); EA (n_bars,) [N] the bars' axial stiffness. None when
+    no module crushes."""
+    sigma = np.array([np.nan if m.sigma_c is None else m.sigma_c for m in materials])[cell_material]
+    cells = np.flatnonzero(np.isfinite(sigma))
+    if not len(cells):
+        return None
+    index = np.full(lattice.n_cells, -1, np.int64)
+    index[cells] = np.arange(len(cells))
+    diag = lattice.bar_type == DIAG
+    d_ids = np.flatnonzero(diag)
+    d_mod = index[lattice.bar_cells[d_ids, 0]]
+    on = d_mod >= 0
+    diagonals = d_ids[on][np.argsort(d_mod[on], kind="stable")].reshape(-1, 8)
+    n_ids = np.flatnonzero(~diag)
+    rows, cols = np.nonzero(lattice.bar_cells[n_ids] >= 0)
+    bar, cell = n_ids[rows], lattice.bar_cells[n_ids[rows], cols]
+    mod = index[cell]
+    keep = mod >= 0
+    bar, cell, mod = bar[keep], cell[keep], mod[keep]
+    order = np.lexsort((bar, mod))
+    bar, cell, mod = bar[order], cell[order], mod[order]
+    slot = np.arange(len(mod)) - np.searchsorted(mod, mod)
+    normals = np.full((len(cells), 18), -1, np.int64)
+    share = np.zeros((len(cells), 18))
+    normals[mod, slot] = bar
+    E = np.array([m.E for m in materials])[cell_material[cell]]
+    nu = np.array([m.nu for m in materials])[cell_material[cell]]
+    share[mod, slot] = np.where(lattice.bar_type[bar] == EDGE, E * normal_area(nu, lattice.spacing) / 4.0 / EA[bar],
+                                0.5)
+    strains = [crushing_strains(m).diagonal if m.sigma_c is not None else np.inf for m in materials]
+    return CrushableModules(diagonals=diagonals, normals=normals, share=share,
+                            volume=np.full(len(cells), lattice.spacing ** 3), sigma_c=sigma[cells],
+                            eps_c=np.asarray(strains, float)[cell_material[cells]])
 
 
 def field_seed(seed: int, material_name: str) -> int:

@@ -170,25 +170,21 @@ def crushing_problems(m: Material, key: str) -> list[str]:
 
 
 class CrushingStrains(NamedTuple):
-    """Compressive yield strains [-] of the bars of a crushable material: ``normal`` (each normal
-    bar), ``diagonal`` (the mean strain of a module's diagonals) and ``diagonal_shear`` (each
-    diagonal on its own; inf for nu = 0, a lattice without diagonals)."""
+    """Compressive yield strains [-] of the bars of a crushable material in uniaxial stress
+    sigma_c along a lattice axis: ``normal`` (each normal bar's own cap) and ``diagonal`` (the
+    strain of a module's diagonals there; they crush by the module criterion, on the module's
+    principal stresses)."""
 
     normal: float
     diagonal: float
-    diagonal_shear: float
 
 
 def crushing_strains(m: Material) -> CrushingStrains:
     """Compressive yield strains of the bars of a material with crushing stress sigma_c: the
     strains of the two bar kinds in uniaxial stress sigma_c along a lattice axis, sigma_c / E
     and (1 - 2 nu) sigma_c / (3 E), so that all bars that the load shortens reach their plateau
-    together and the plateau stress is sigma_c; and the strain (1 + nu) / nu times the latter
-    at which a diagonal crushes alone, so that simple shear crushes at tau = sigma_c
-    (docs/calibration.md, "Crushing")."""
-    diagonal = (1.0 - 2.0 * m.nu) * m.sigma_c / (3.0 * m.E)
-    shear = diagonal * (1.0 + m.nu) / m.nu if m.nu > 0 else math.inf
-    return CrushingStrains(m.sigma_c / m.E, diagonal, shear)
+    together and the plateau stress is sigma_c (docs/calibration.md, "Crushing")."""
+    return CrushingStrains(m.sigma_c / m.E, (1.0 - 2.0 * m.nu) * m.sigma_c / (3.0 * m.E))
 
 
 @dataclass(frozen=True)
