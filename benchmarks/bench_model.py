@@ -83,7 +83,7 @@ class Kernel:
         calls = dict(bars=lambda: bar_forces(w.xa, ab, table, rec, hist, crush, brk, lo, 0, law, w.f),
                      matrix=lambda: hex_forces(w.xa, *w.matrix_hexes(m), w.f),
                      vector=lambda: point_forces(w.xa, w.va, *w.vector_hexes(m), w.f, w.f_hg),
-                     modules=lambda: module_range(w.xa, *modules[:-1], 0, len(modules[9])))
+                     modules=lambda: module_range(w.xa, *modules[:-1], 0, modules[-1][-1]))
         self.call = calls[part]
         self(1)
 
