@@ -41,7 +41,7 @@ def onset_loads(config: Path):
     onset[ok] = P * b.eps_c[ok] / (-eps[ok])
     if b.n_modules:   # the module criterion: a module's diagonals crush when a principal stress reaches -sigma_c
         cm = b.modules
-        s3 = np.linalg.eigvalsh(module_stress_ref(x, m.X, b.nodes, b.L0, b.EA, np.zeros(b.n_bars), cm))[:, 0]
+        s3 = np.linalg.eigvalsh(module_stress_ref(x, m.X, b, np.zeros(b.n_bars), np.zeros(b.n_bars)))[:, 0]
         module = np.where(s3 < 0, P * cm.sigma_c / np.where(s3 < 0, -s3, 1.0), np.inf)
         onset[cm.diagonals] = np.minimum(onset[cm.diagonals], module[:, None])
     return p, m, onset, 0.5 * (m.X[b.nodes[:, 0]] + m.X[b.nodes[:, 1]])

@@ -61,12 +61,13 @@ def test_the_kernel_follows_its_reference(densification, n_chunks):
     rng = np.random.default_rng(3)
     state, work = State.initial(model), Workspace.of(model, n_chunks)
     state.eps_crush[:] = -rng.uniform(0, 0.01, b.n_bars) * np.isfinite(b.eps_c)
+    state.eps_hist[:] = rng.uniform(0, 0.005, b.n_bars) * (rng.random(b.n_bars) < 0.3)   # some residual strains
     crush, W = state.eps_crush.copy(), state.module_state(model).copy()
     eps_dm = b.eps_d[b.modules.diagonals[:, 0]]
     for k in range(3):
         state.x[:] = squeezed(model, rng, 0.01 * (k + 1))
         work.f[:] = 0.0
-        crush, W = module_criterion_ref(state.x, model.X, b.nodes, b.L0, b.EA, crush, b.modules, eps_dm, W)
+        crush, W = module_criterion_ref(state.x, model.X, b, state.eps_hist, crush, eps_dm, W)
         work.load(state)
         modules = work.modules(model, state)
         for c in range(n_chunks):
@@ -93,7 +94,7 @@ def test_an_interior_module_has_the_lattice_stress_of_a_homogeneous_strain():
     b, m = model.bars, preset("core")
     eps = 1e-6 * np.array([[3.0, 1.0, -2.0], [1.0, -4.0, 0.5], [-2.0, 0.5, 1.0]])
     x = model.X + model.X @ eps.T
-    sigma = module_stress_ref(x, model.X, b.nodes, b.L0, b.EA, np.zeros(b.n_bars), b.modules)
+    sigma = module_stress_ref(x, model.X, b, np.zeros(b.n_bars), np.zeros(b.n_bars))
     centre = model.X[b.nodes[b.modules.diagonals[:, 0], 0]]
     inner = int(np.argmin(np.linalg.norm(centre - 1.5 * L, axis=1)))    # the module in the middle
     c11, c12, c44 = lattice_stiffness(m)
@@ -102,28 +103,38 @@ def test_an_interior_module_has_the_lattice_stress_of_a_homogeneous_strain():
     np.testing.assert_allclose(sigma[inner], expected, rtol=1e-4, atol=1e-4 * np.abs(expected).max())
 
 
+@pytest.mark.parametrize("history", [0.0, 1e-3])
 @pytest.mark.parametrize("strain", [[0, 0, 1], [1, 1, 1], [0.3, -0.2, 1.0]])
-def test_one_step_returns_the_smallest_principal_stress_to_the_cap(strain):
+def test_one_step_returns_the_smallest_principal_stress_to_the_cap(strain, history):
     # A homogeneous compression past the cap (below the normal bars' own): after one step of the
     # criterion the centre module's smallest principal stress is -sigma_c (exact along a lattice
     # axis and in a hydrostatic state; to within the change of its direction otherwise), and the
-    # dissipation equals the drop of the elastic energy.
+    # dissipation is the work of the returned forces on the plastic shortening, also for bars
+    # with a residual strain (the module's stress and work are those of the bar law, with its
+    # history).
     model = crushable_block(shape=(3, 3, 3), mixed=False)
     b = model.bars
     state, work = State.initial(model), Workspace.of(model, 1)
     c11 = lattice_stiffness(preset("core"))[0]
-    state.x[:] = model.X - model.X * (np.asarray(strain) * 1.2 * 0.5e6 / c11)
-    before = elastic_energies(model, state)
+    state.eps_hist[:] = history * (b.kind == 1)
+    state.x[:] = model.X - model.X * (np.asarray(strain) * 1.2 * 0.5e6 / c11 + history)
+    crush0 = state.eps_crush.copy()
     internal_forces(model, state, work)
     work.save_history(state)
-    sigma = module_stress_ref(state.x, model.X, b.nodes, b.L0, b.EA, state.eps_crush, b.modules)
+    sigma = module_stress_ref(state.x, model.X, b, state.eps_hist, state.eps_crush)
     s3 = np.linalg.eigvalsh(sigma)[:, 0]
     centre = model.X[b.nodes[b.modules.diagonals[:, 0], 0]]
     inner = int(np.argmin(np.linalg.norm(centre - 1.5 * L, axis=1)))
     assert s3[inner] == pytest.approx(-0.5e6, rel=1e-9 if strain != [0.3, -0.2, 1.0] else 0.01)
-    after = elastic_energies(model, state)
-    drop = before["elastic_bars_J"] - after["elastic_bars_J"]
-    assert after["crushing_J"] == pytest.approx(drop, rel=1e-9)
+    # the work of the returned forces on the plastic shortening (what the central-difference
+    # energy identity dissipates on a plateau)
+    d = b.modules.diagonals
+    eps = np.linalg.norm(state.x[b.nodes[d, 1]] - state.x[b.nodes[d, 0]], axis=-1) / b.L0[d] - 1.0
+    s = eps - state.eps_crush[d] - state.eps_hist[d]
+    dp = state.eps_crush[d] - crush0[d]
+    assert np.any(dp < 0)
+    expected = float(np.sum(b.EA[d] * b.L0[d] * dp * s))
+    assert elastic_energies(model, state)["crushing_J"] == pytest.approx(expected, rel=1e-9)
 
 
 def test_a_checkpoint_carries_the_modules_state(tmp_path):

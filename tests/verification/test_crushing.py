@@ -246,7 +246,7 @@ def test_simple_shear_crushes_at_sigma_c():
     nu = m.nu
     assert np.abs(eps[bars.kind == 0]).max() < 1e-12 * gamma     # the normal bars keep their length
     assert tau / gamma == pytest.approx(nu * m.E / ((1 - 2 * nu) * (1 + nu)), rel=1e-9)
-    sigma = module_stress_ref(X + u, X, bars.nodes, bars.L0, bars.EA, np.zeros(bars.n_bars), bars.modules)
+    sigma = module_stress_ref(X + u, X, bars, np.zeros(bars.n_bars), np.zeros(bars.n_bars))
     centre = X[bars.nodes[bars.modules.diagonals[:, 0], 0]]
     inner = int(np.argmin(np.linalg.norm(centre - 0.5 * N * L, axis=1)))
     principal = np.linalg.eigvalsh(sigma[inner])

@@ -93,7 +93,7 @@ def shear_ref(model, gamma_max: float) -> np.ndarray:
     for g in np.linspace(0.0, gamma_max, STEPS + 1)[1:]:
         x = X.copy()
         x[:, 0] += g * X[:, 2]
-        crush, W = module_criterion_ref(x, X, b.nodes, b.L0, b.EA, crush, b.modules, eps_dm, W)
+        crush, W = module_criterion_ref(x, X, b, hist, crush, eps_dm, W)
         f, hist, crush = bar_forces_ref(x, b.nodes, b.L0, b.EA, b.eps_p, b.eps_u, hist, int(b.law), crush, b.eps_c,
                                         b.eps_d)
         tau.append(f[top, 0].sum() / H ** 2)

@@ -199,7 +199,7 @@ class Workspace:
             self.module_rows
         W = state.module_state(model)
         return (dnodes, dref, drow, copy_lo, copies, nnodes, nref, nrow, ncoef, inv_volume, self.ab, self.bar_table,
-                self.crush, sigma_c, eps_dm, W, m_lo)
+                self.rec, self.hist, self.crush, int(model.bars.law), sigma_c, eps_dm, W, m_lo)
 
     def matrix_hexes(self, model) -> tuple:
         h, m = model.hexes, self.part.matrix

@@ -2,10 +2,10 @@
 kernels; docs/calibration.md, "The module criterion").
 
 Each step, before the bar forces, the stress of each crushable module is the virial of its
-bars' elastic forces with their reference vectors D_b (the nominal stress, force per initial
+bars' forces (the bar law's, at the strain from the crushed length and with the history) with their reference vectors D_b (the nominal stress, force per initial
 area, as a data sheet's sigma_c and the foam hexahedra's stress; symmetric part),
 
-    sigma = (1 / V) sum_b w_b EA_b s_b sym(e_b D_b^T),       s_b = eps_b - eps_pc,b
+    sigma = (1 / V) sum_b w_b EA_b s_b sym(e_b D_b^T),       s_b = s_law(eps_b - eps_pc,b)
 
 over its eight diagonals (w = 1), its twelve edges and six centre links (w_b: the module's
 share of the bar's force), with the bars' current directions e_b and volume V in the
@@ -24,8 +24,11 @@ are capped at the next steps if they still exceed it. A diagonal crushes in comp
 its elastic strain s_i and 0 (never past its unstressed length), so that the work is never
 negative. It is added in every row that holds the diagonal (ldem.kernels.owned); the
 diagonals have no cap of their own. The work it dissipates,
-sum_i EA_i L0_i d eps_pc,i (s_i - d eps_pc,i / 2) (the drop of the diagonals' elastic energy,
-exact), is added to the module's W. Below its densification strain (the mean strain of its
+sum_i EA_i L0_i d eps_pc,i (s_i - d eps_pc,i), the work of the returned forces on the plastic
+shortening, is added to the module's W: with the central-difference scheme's energy identity
+it balances exactly where a diagonal's elastic strain stays constant while it crushes (on a
+plateau); elsewhere (a module that crushes while its normal bars still load) it leaves an
+error of the order of the step's strain increment (docs/calibration.md). Below its densification strain (the mean strain of its
 diagonals under -eps_D) a module does not flow. The normal bars keep their own cap (ldem.kernels.
 bars), which holds them at sigma_c in uniaxial stress.
 
@@ -41,6 +44,8 @@ import math
 
 import numba as nb
 import numpy as np
+
+from ldem.kernels.bars import _bar_law
 
 _TWO_PI_3 = 2.0 * math.pi / 3.0
 
@@ -143,8 +148,8 @@ def _virial(g, dx, dy, dz, ex, ey, ez):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def module_range(x, dnodes, dref, drow, copy_lo, copies, nnodes, nref, nrow, ncoef, inv_volume, ab, table, crush,
-                 sigma_c, eps_dm, W, lo, hi):
+def module_range(x, dnodes, dref, drow, copy_lo, copies, nnodes, nref, nrow, ncoef, inv_volume, ab, table, rec,
+                 hist, crush, law, sigma_c, eps_dm, W, lo, hi):
     """Apply the module criterion to modules lo:hi.
 
     x (n_rows, 3) [m]; dnodes (n_mod, 8, 2) model node ids of each diagonal (as its bar), dref
@@ -153,7 +158,8 @@ def module_range(x, dnodes, dref, drow, copy_lo, copies, nnodes, nref, nrow, nco
     i + 1]] every row of diagonal i of module m; nnodes (n_mod, 18, 2), nref (n_mod, 18, 3),
     nrow (n_mod, 18) the normal bars' nodes, reference vectors and a row of each (-1: none),
     ncoef (n_mod, 18) [1/m^3] the module's share of each over its volume; inv_volume (n_mod,)
-    [1/m^3]; ab (r, 3), table (n_kinds, 5), crush (r,) as ldem.kernels.bars; sigma_c (n_mod,)
+    [1/m^3]; ab (r, 3), table (n_kinds, 5), rec (r, 2), hist (r,), crush (r,), law as
+    ldem.kernels.bars (the bars' forces are the law's, with their history); sigma_c (n_mod,)
     [Pa]; eps_dm (n_mod,) [-] the densification strain of the diagonals' mean; W (n_mod,) [J]
     the work each module dissipated, updated.
     """
@@ -165,7 +171,8 @@ def module_range(x, dnodes, dref, drow, copy_lo, copies, nnodes, nref, nrow, nco
                 continue
             k = ab[j, 2]
             dx, dy, dz, length = _bar(x, nnodes, m, i)
-            g = ncoef[m, i] * table[k, 2] * ((length - table[k, 0]) * table[k, 1] - crush[j]) / length
+            s, _ = _bar_law((length - table[k, 0]) * table[k, 1] - crush[j], hist[j], rec[j, 0], rec[j, 1], law)
+            g = ncoef[m, i] * table[k, 2] * s / length
             t11, t22, t33, t12, t13, t23 = _virial(g, dx, dy, dz, nref[m, i, 0], nref[m, i, 1], nref[m, i, 2])
             s11, s22, s33, s12, s13, s23 = s11 + t11, s22 + t22, s33 + t33, s12 + t12, s13 + t13, s23 + t23
         sw = 0.0
@@ -175,7 +182,8 @@ def module_range(x, dnodes, dref, drow, copy_lo, copies, nnodes, nref, nrow, nco
             k = ab[j, 2]
             dx, dy, dz, length = _bar(x, dnodes, m, i)
             eps = (length - table[k, 0]) * table[k, 1]
-            g = inv_volume[m] * table[k, 2] * (eps - crush[j]) / length
+            s, _ = _bar_law(eps - crush[j], hist[j], rec[j, 0], rec[j, 1], law)
+            g = inv_volume[m] * table[k, 2] * s / length
             t11, t22, t33, t12, t13, t23 = _virial(g, dx, dy, dz, dref[m, i, 0], dref[m, i, 1], dref[m, i, 2])
             s11, s22, s33, s12, s13, s23 = s11 + t11, s22 + t22, s33 + t33, s12 + t12, s13 + t13, s23 + t23
             w = table[k, 2] * table[k, 0]
@@ -205,10 +213,10 @@ def module_range(x, dnodes, dref, drow, copy_lo, copies, nnodes, nref, nrow, nco
             k = ab[j, 2]
             dx, dy, dz, length = _bar(x, dnodes, m, i)
             pn = dx * nx + dy * ny + dz * nz
-            s = (length - table[k, 0]) * table[k, 1] - crush[j]
+            s, _ = _bar_law((length - table[k, 0]) * table[k, 1] - crush[j], hist[j], rec[j, 0], rec[j, 1], law)
             d = max(a_n * pn * pn / (length * length), s)   # a diagonal crushes in compression only
             if d < 0.0:
-                work += table[k, 2] * table[k, 0] * d * (s - 0.5 * d)
+                work += table[k, 2] * table[k, 0] * d * (s - d)
                 for r in range(copy_lo[8 * m + i], copy_lo[8 * m + i + 1]):
                     crush[copies[r]] += d
         W[m] += work
@@ -217,8 +225,9 @@ def module_range(x, dnodes, dref, drow, copy_lo, copies, nnodes, nref, nrow, nco
 @nb.njit(cache=True, inline="always")
 def module_chunk(x, modules, c):
     """:func:`module_range` on chunk c's modules; modules = (dnodes, dref, drow, copy_lo, copies,
-    nnodes, nref, nrow, ncoef, inv_volume, ab, table, crush, sigma_c, eps_dm, W, m_lo)."""
-    (dnodes, dref, drow, copy_lo, copies, nnodes, nref, nrow, ncoef, inv_volume, ab, table, crush, sigma_c, eps_dm,
-     W, m_lo) = modules
-    module_range(x, dnodes, dref, drow, copy_lo, copies, nnodes, nref, nrow, ncoef, inv_volume, ab, table, crush,
-                 sigma_c, eps_dm, W, m_lo[c], m_lo[c + 1])
+    nnodes, nref, nrow, ncoef, inv_volume, ab, table, rec, hist, crush, law, sigma_c, eps_dm, W,
+    m_lo)."""
+    (dnodes, dref, drow, copy_lo, copies, nnodes, nref, nrow, ncoef, inv_volume, ab, table, rec, hist, crush, law,
+     sigma_c, eps_dm, W, m_lo) = modules
+    module_range(x, dnodes, dref, drow, copy_lo, copies, nnodes, nref, nrow, ncoef, inv_volume, ab, table, rec, hist,
+                 crush, law, sigma_c, eps_dm, W, m_lo[c], m_lo[c + 1])

@@ -26,6 +26,18 @@ def envelope_ref(eps, eps_p, eps_u):
     return np.where(eps <= eps_p, eps, np.where(eps < eps_u, soft, 0.0))
 
 
+def bar_law_ref(eps, eps_hist, eps_p, eps_u, law):
+    """(s = force / EA, new history) of the bar law at the strain eps (from the crushed length)
+    [-], vectorised."""
+    if law == RESIDUAL:
+        env = np.where(eps < 0, eps, envelope_ref(eps, eps_p, eps_u))
+        s = np.minimum(eps - eps_hist, env)
+        return s, np.maximum(eps_hist, np.minimum(eps - s, eps_u))
+    kappa = np.maximum(eps_hist, eps)
+    ratio = np.where(kappa > eps_p, envelope_ref(kappa, eps_p, eps_u) / np.maximum(kappa, _TINY), 1.0)
+    return np.where(eps > 0, eps * ratio, eps), kappa
+
+
 def bar_forces_ref(x, bars, L0, EA, eps_p, eps_u, eps_hist, law, eps_crush=None, eps_c=None, eps_d=None):
     """Reference of :func:`ldem.kernels.bars.bar_forces` on model-order arrays: (f (n_nodes, 3) [N],
     new eps_hist), and with crushing (eps_crush, eps_c, eps_d (n_bars,) [-]) also the new
@@ -35,16 +47,7 @@ def bar_forces_ref(x, bars, L0, EA, eps_p, eps_u, eps_hist, law, eps_crush=None,
     length = np.linalg.norm(d, axis=1)
     eps_total = (length - L0) / L0
     eps = eps_total - (eps_crush if eps_crush is not None else 0.0)
-    if law == RESIDUAL:
-        trial = eps - eps_hist
-        env = np.where(eps < 0, eps, envelope_ref(eps, eps_p, eps_u))
-        s = np.minimum(trial, env)
-        new = np.maximum(eps_hist, np.minimum(eps - s, eps_u))
-    else:
-        kappa = np.maximum(eps_hist, eps)
-        ratio = np.where(kappa > eps_p, envelope_ref(kappa, eps_p, eps_u) / np.maximum(kappa, _TINY), 1.0)
-        s = np.where(eps > 0, eps * ratio, eps)
-        new = kappa
+    s, new = bar_law_ref(eps, eps_hist, eps_p, eps_u, law)
     if eps_crush is not None:
         cap = np.minimum(eps_total + eps_d, 0.0) - eps_c
         crushed = eps_crush + np.minimum(s - cap, 0.0)
@@ -191,51 +194,53 @@ def foam_update_ref(eps, eps_p, E, nu, sig_c, sig_t, eps_d=np.inf):
     return sig, new, float(np.sum(sig * (new - np.asarray(eps_p, float)) * weight))
 
 
-def module_stress_ref(x, X, nodes, L0, EA, eps_crush, modules) -> np.ndarray:
-    """(n_mod, 3, 3) [Pa] the stress of each crushable module (ldem.model.bars.CrushableModules)
-    at the positions x, X the reference positions [m]: the virial (1 / V) sum_b w_b EA_b
-    (eps_b - eps_pc,b) sym(e_b D_b^T) of its diagonals, edges and centre links
-    (ldem.kernels.modules)."""
-    d, nrm = modules.diagonals, modules.normals
-    vec = x[nodes[:, 1]] - x[nodes[:, 0]]
-    ref = X[nodes[:, 1]] - X[nodes[:, 0]]
+def module_stress_ref(x, X, bars, eps_hist, eps_crush) -> np.ndarray:
+    """(n_mod, 3, 3) [Pa] the stress of each crushable module of the BarSet ``bars`` at the
+    positions x, X the reference positions [m], eps_hist and eps_crush (n_bars,) [-] the bars'
+    history and plastic strains: the virial (1 / V) sum_b w_b EA_b s_b sym(e_b D_b^T), s_b the
+    bar law's force over EA, of its diagonals, edges and centre links (ldem.kernels.modules)."""
+    cm = bars.modules
+    d, nrm = cm.diagonals, cm.normals
+    vec = x[bars.nodes[:, 1]] - x[bars.nodes[:, 0]]
+    ref = X[bars.nodes[:, 1]] - X[bars.nodes[:, 0]]
     length = np.linalg.norm(vec, axis=1)
-    force = EA * (length / L0 - 1.0 - eps_crush)
+    s, _ = bar_law_ref(length / bars.L0 - 1.0 - eps_crush, eps_hist, bars.eps_p, bars.eps_u, int(bars.law))
     dyad = vec[:, :, None] / length[:, None, None] * ref[:, None, :]
     dyad = 0.5 * (dyad + dyad.transpose(0, 2, 1))
     has = nrm >= 0
     sn = np.where(has, nrm, 0)
-    return (np.einsum("mi,mijk->mjk", np.where(has, modules.share, 0.0) * force[sn], dyad[sn])
-            + np.einsum("mi,mijk->mjk", force[d], dyad[d])) / modules.volume[:, None, None]
+    force = bars.EA * s
+    return (np.einsum("mi,mijk->mjk", np.where(has, cm.share, 0.0) * force[sn], dyad[sn])
+            + np.einsum("mi,mijk->mjk", force[d], dyad[d])) / cm.volume[:, None, None]
 
 
-def module_criterion_ref(x, X, nodes, L0, EA, eps_crush, modules, eps_dm, W):
+def module_criterion_ref(x, X, bars, eps_hist, eps_crush, eps_dm, W):
     """NumPy reference of :func:`module_range` on the model's bars: x, X (n_nodes, 3) the
-    positions and the reference positions [m], nodes (n_bars, 2), L0 [m],
-    EA [N], eps_crush (n_bars,) [-]; modules: ldem.model.bars.CrushableModules; eps_dm (n_mod,)
-    [-]; W (n_mod,) [J]. Returns (new eps_crush, new W)."""
-    d = modules.diagonals
+    positions and the reference positions [m], the BarSet ``bars``, eps_hist and eps_crush
+    (n_bars,) [-]; eps_dm (n_mod,) [-]; W (n_mod,) [J]. Returns (new eps_crush, new W)."""
+    cm = bars.modules
+    d = cm.diagonals
+    EA, L0 = bars.EA, bars.L0
     out, W = np.array(eps_crush, float), np.array(W, float)
-    vec = x[nodes[:, 1]] - x[nodes[:, 0]]
+    vec = x[bars.nodes[:, 1]] - x[bars.nodes[:, 0]]
+    ref = X[bars.nodes[:, 1]] - X[bars.nodes[:, 0]]
     length = np.linalg.norm(vec, axis=1)
     eps = length / L0 - 1.0
-    s = eps - out
-    ref = X[nodes[:, 1]] - X[nodes[:, 0]]
-    sigma = module_stress_ref(x, X, nodes, L0, EA, out, modules)
+    s, _ = bar_law_ref(eps - out, eps_hist, bars.eps_p, bars.eps_u, int(bars.law))
+    sigma = module_stress_ref(x, X, bars, eps_hist, out)
     w = EA[d] * L0[d]
     mean = (w * eps[d]).sum(axis=1) / w.sum(axis=1)
     for m in range(len(d)):
         if mean[m] < -eps_dm[m]:
             continue
         lam, vecs = np.linalg.eigh(sigma[m])
-        cap = -modules.sigma_c[m]
+        cap = -cm.sigma_c[m]
         if lam[0] >= cap:
             continue
         n = vecs[:, 0]                                                   # the smallest principal stress's
         en = vec[d[m]] @ n / length[d[m]]                                # e_i . n
-        proj2 = en ** 2
-        K = float(np.sum(EA[d[m]] * en ** 3 * (ref[d[m]] @ n))) / modules.volume[m]
-        inc = np.where(s[d[m]] < 0.0, np.maximum(proj2 * (lam[0] - cap) / K, s[d[m]]), 0.0)
-        W[m] += float(np.sum(EA[d[m]] * L0[d[m]] * inc * (s[d[m]] - 0.5 * inc)))
+        K = float(np.sum(EA[d[m]] * en ** 3 * (ref[d[m]] @ n))) / cm.volume[m]
+        inc = np.where(s[d[m]] < 0.0, np.maximum(en ** 2 * (lam[0] - cap) / K, s[d[m]]), 0.0)
+        W[m] += float(np.sum(EA[d[m]] * L0[d[m]] * inc * (s[d[m]] - inc)))
         out[d[m]] += inc
     return out, W
