@@ -1,7 +1,7 @@
 """Where and at which load the bars of a sandwich panel's crushable lattice first reach their
 crushing strains, from the linear elastic solution (bonded load, ldem.dynamics.statics):
-normal and diagonal bars apart, a diagonal at the first of its own criterion and its module's
-(the module's smallest principal stress at -sigma_c; docs/calibration.md, "The module
+normal and diagonal bars apart: a normal bar at its own strain, a diagonal at its module's
+criterion (the module's smallest principal stress at -sigma_c; docs/calibration.md, "The module
 criterion") (docs/validation.md, "The prediction").
 
 Linear statics scales with the load, so a bar's onset load is P_full eps_c / (-eps), P_full the
