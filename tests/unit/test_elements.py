@@ -9,6 +9,7 @@ is round-off of a few hundred operations, 1e-10 leaves room for the polar factor
 strained, rotated elements.
 """
 
+import numba as nb
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -568,6 +569,45 @@ def test_hourglass_check_of_a_run(caplog):
     hist["hourglass_damping_J"] = np.zeros(4)
     assert hourglass_summary(sc.model, hist)["hourglass_energy_warning"] is None
     assert hourglass_summary(from_config(generic([BLOCK])).model, hist) == {}
+
+
+@nb.njit(cache=True)
+def _one_at_a_time(x, v, nodes, type_id, beta, volume, Kq, cq, moduli, hg_kind, f, f_hg):
+    """The affine elements' forces, one element after the other (onepoint._affine_element)."""
+    q, Q = np.empty(12), np.empty(12)
+    for e in range(nodes.shape[0]):
+        t = type_id[e]
+        onepoint._affine_element(x, v, nodes[e], t, beta, volume, Kq, cq, moduli, hg_kind[t], q, Q, f, f_hg)
+
+
+@pytest.mark.parametrize("spec", [ElementSpec(), ElementSpec("one_point", 6, 0.1)])
+def test_box_blocks_give_the_numbers_of_one_element_at_a_time(spec):
+    """The box path (onepoint._box_block: BLOCK elements per vectorized loop, Newton's iteration
+    masked per element) adds, bit for bit, what the elements add one at a time: full and
+    partial blocks, runs cut by elements of another path, strains from 0 (one Newton step) to
+    5 % (more steps) in one block."""
+    rng = np.random.default_rng(5)
+    lines = [np.cumsum(np.r_[0.0, rng.uniform(0.5e-3, 1.5e-3, k)]) for k in (9, 5, 2)]
+    mesh = structured_hex_mesh(*lines, np.zeros((9, 5, 2), int), ("m",))
+    X = mesh.X
+    h = one_point_set(X, mesh.hexes, spec)
+    assert set(h.point.hg_kind) == {onepoint.HG_BLOCKS} and h.n_hex > 3 * onepoint.BLOCK
+    scale = np.where(X[:, 0] < np.median(X[:, 0]), 0.0, rng.uniform(0.0, 0.05, len(X)))[:, None]
+    x = (X + scale * 1e-3 * rng.normal(size=X.shape)) @ Rotation.from_rotvec([0.3, -1.2, 0.8]).as_matrix().T
+    args = list(h.point.kernel_args())           # b, gamma, beta, affine, volume, Kq, cq, moduli, hg_kind
+    for cut in (0, 7):                           # every 7th type on the full-Kq product: runs cut short
+        kind = args[8].copy()
+        if cut:
+            kind[::cut] = onepoint.HG_FULL
+        run_args = (*args[:8], kind)
+        nodes = h.nodes.astype(np.uint32)
+        f = np.zeros_like(x)
+        onepoint.point_forces(x, x, nodes, np.array([0, h.n_hex]), h.type_id, *run_args, f, np.zeros((0, 3)))
+        f_one = np.zeros_like(x)
+        _one_at_a_time(x, x, nodes, h.type_id, args[2], args[4], args[5], args[6], args[7], kind, f_one,
+                       np.zeros((0, 3)))
+        assert np.array_equal(f, f_one)
+        assert np.abs(f).max() > 0.0
 
 
 @pytest.mark.parametrize("kind", ["boxes", "rotated", "distorted"])

@@ -29,7 +29,7 @@ import numba as nb
 import numpy as np
 
 from ldem.kernels.fma import dot3, fma
-from ldem.kernels.hex8 import N_CHUNKS, _polar, deformation_gradient, polar_pair
+from ldem.kernels.hex8 import N_CHUNKS, POLAR_MAX_ITER, POLAR_TOL, _newton, _polar, deformation_gradient, polar_pair
 
 _FM = set()   # no fast-math: the same numbers whatever a kernel is inlined into (the step, the driver)
 HG_NONE, HG_ISOTROPIC, HG_FULL, HG_BLOCKS = 0, 1, 2, 3   # as ldem.model.hourglass
@@ -68,19 +68,38 @@ def _transform(x, nd):
 
 @nb.njit(cache=True, inline="always", fastmath=_FM)
 def _affine_gradient(D0, D1, D2, B):
-    """sum_a d_a b_a^T (9-tuple, row-major) with b_a,k = sum_j B[j, k] s_a,j (B = beta[:3])."""
-    return (dot3(D0[0], B[0, 0], D0[1], B[1, 0], D0[2], B[2, 0]), dot3(D0[0], B[0, 1], D0[1], B[1, 1], D0[2], B[2, 1]),
-            dot3(D0[0], B[0, 2], D0[1], B[1, 2], D0[2], B[2, 2]), dot3(D1[0], B[0, 0], D1[1], B[1, 0], D1[2], B[2, 0]),
-            dot3(D1[0], B[0, 1], D1[1], B[1, 1], D1[2], B[2, 1]), dot3(D1[0], B[0, 2], D1[1], B[1, 2], D1[2], B[2, 2]),
-            dot3(D2[0], B[0, 0], D2[1], B[1, 0], D2[2], B[2, 0]), dot3(D2[0], B[0, 1], D2[1], B[1, 1], D2[2], B[2, 1]),
-            dot3(D2[0], B[0, 2], D2[1], B[1, 2], D2[2], B[2, 2]))
+    """sum_a d_a b_a^T (9-tuple, row-major) with b_a,k = sum_j B[3 j + k] s_a,j (B: beta[:3], a
+    9-tuple, row-major)."""
+    return (dot3(D0[0], B[0], D0[1], B[3], D0[2], B[6]), dot3(D0[0], B[1], D0[1], B[4], D0[2], B[7]),
+            dot3(D0[0], B[2], D0[1], B[5], D0[2], B[8]), dot3(D1[0], B[0], D1[1], B[3], D1[2], B[6]),
+            dot3(D1[0], B[1], D1[1], B[4], D1[2], B[7]), dot3(D1[0], B[2], D1[1], B[5], D1[2], B[8]),
+            dot3(D2[0], B[0], D2[1], B[3], D2[2], B[6]), dot3(D2[0], B[1], D2[1], B[4], D2[2], B[7]),
+            dot3(D2[0], B[2], D2[1], B[5], D2[2], B[8]))
 
 
 @nb.njit(cache=True, inline="always", fastmath=_FM)
 def _affine_nodal(m0, m1, m2, B, h1, h2, h3, h4):
-    """Nodal values of one component of m . b_a + sum_alpha Gamma_alpha,a h_alpha."""
-    return _iwht(dot3(m0, B[0, 0], m1, B[0, 1], m2, B[0, 2]), dot3(m0, B[1, 0], m1, B[1, 1], m2, B[1, 2]),
-                 dot3(m0, B[2, 0], m1, B[2, 1], m2, B[2, 2]), h1, h2, h3, h4)
+    """Nodal values of one component of m . b_a + sum_alpha Gamma_alpha,a h_alpha (B as in
+    :func:`_affine_gradient`)."""
+    return _iwht(dot3(m0, B[0], m1, B[1], m2, B[2]), dot3(m0, B[3], m1, B[4], m2, B[5]),
+                 dot3(m0, B[6], m1, B[7], m2, B[8]), h1, h2, h3, h4)
+
+
+@nb.njit(cache=True, inline="always")
+def _base(beta, t):
+    """beta[t, :3] as a 9-tuple, row-major."""
+    B = beta[t]
+    return B[0, 0], B[0, 1], B[0, 2], B[1, 0], B[1, 1], B[1, 2], B[2, 0], B[2, 1], B[2, 2]
+
+
+@nb.njit(cache=True, inline="always")
+def _blocks_of(Kq, t):
+    """The 24 entries of a box's block-sparse Kq[t] (HG_BLOCKS: warping (0, 4, 8), bending
+    (1, 3), (2, 6), (5, 7), twist 9, 10, 11) as a tuple, in the order :func:`_box_hourglass` reads."""
+    K = Kq[t]
+    return (K[0, 0], K[0, 4], K[0, 8], K[4, 0], K[4, 4], K[4, 8], K[8, 0], K[8, 4], K[8, 8],
+            K[1, 1], K[1, 3], K[3, 1], K[3, 3], K[2, 2], K[2, 6], K[6, 2], K[6, 6],
+            K[5, 5], K[5, 7], K[7, 5], K[7, 7], K[9, 9], K[10, 10], K[11, 11])
 
 
 # --- shared parts ----------------------------------------------------------------------
@@ -169,20 +188,21 @@ def _rotate_back(R, h0, h1, h2):
 
 
 @nb.njit(cache=True, inline="always", fastmath=_FM)
-def _affine_blocks(R, X0, X1, X2, K):
-    """:func:`_affine_hourglass` of a box's block-sparse Kq (HG_BLOCKS), in registers: the same
-    products as :func:`_stiffness_product` on q = R^T h, then R Q."""
+def _box_hourglass(R, X0, X1, X2, K):
+    """:func:`_affine_hourglass` of a box's block-sparse Kq (HG_BLOCKS; K its 24 entries,
+    :func:`_blocks_of`), in registers: the same products as :func:`_stiffness_product` on
+    q = R^T h, then R Q."""
     q0, q1, q2 = _rotate_back(R, X0[3], X1[3], X2[3])
     q3, q4, q5 = _rotate_back(R, X0[4], X1[4], X2[4])
     q6, q7, q8 = _rotate_back(R, X0[5], X1[5], X2[5])
     q9, q10, q11 = _rotate_back(R, X0[6], X1[6], X2[6])
-    Q0 = dot3(K[0, 0], q0, K[0, 4], q4, K[0, 8], q8)
-    Q4 = dot3(K[4, 0], q0, K[4, 4], q4, K[4, 8], q8)
-    Q8 = dot3(K[8, 0], q0, K[8, 4], q4, K[8, 8], q8)
-    Q1, Q3 = fma(K[1, 1], q1, K[1, 3] * q3), fma(K[3, 1], q1, K[3, 3] * q3)
-    Q2, Q6 = fma(K[2, 2], q2, K[2, 6] * q6), fma(K[6, 2], q2, K[6, 6] * q6)
-    Q5, Q7 = fma(K[5, 5], q5, K[5, 7] * q7), fma(K[7, 5], q5, K[7, 7] * q7)
-    Q9, Q10, Q11 = K[9, 9] * q9, K[10, 10] * q10, K[11, 11] * q11
+    Q0 = dot3(K[0], q0, K[1], q4, K[2], q8)
+    Q4 = dot3(K[3], q0, K[4], q4, K[5], q8)
+    Q8 = dot3(K[6], q0, K[7], q4, K[8], q8)
+    Q1, Q3 = fma(K[9], q1, K[10] * q3), fma(K[11], q1, K[12] * q3)
+    Q2, Q6 = fma(K[13], q2, K[14] * q6), fma(K[15], q2, K[16] * q6)
+    Q5, Q7 = fma(K[17], q5, K[18] * q7), fma(K[19], q5, K[20] * q7)
+    Q9, Q10, Q11 = K[21] * q9, K[22] * q10, K[23] * q11
     return ((dot3(R[0], Q0, R[1], Q1, R[2], Q2), dot3(R[0], Q3, R[1], Q4, R[2], Q5),
              dot3(R[0], Q6, R[1], Q7, R[2], Q8), dot3(R[0], Q9, R[1], Q10, R[2], Q11)),
             (dot3(R[3], Q0, R[4], Q1, R[5], Q2), dot3(R[3], Q3, R[4], Q4, R[5], Q5),
@@ -200,7 +220,7 @@ def _affine_hourglass(R, X0, X1, X2, Kq, kind, t, q, Q):
         return ((k * X0[3], k * X0[4], k * X0[5], k * X0[6]), (k * X1[3], k * X1[4], k * X1[5], k * X1[6]),
                 (k * X2[3], k * X2[4], k * X2[5], k * X2[6]))
     if kind == HG_BLOCKS:
-        return _affine_blocks(R, X0, X1, X2, Kq[t])
+        return _box_hourglass(R, X0, X1, X2, _blocks_of(Kq, t))
     for al in range(4):
         h0, h1, h2 = X0[3 + al], X1[3 + al], X2[3 + al]
         q[3 * al] = dot3(R[0], h0, R[3], h1, R[6], h2)
@@ -251,7 +271,7 @@ def _affine_finish(v, nd, t, B, X0, X1, X2, F, R, volume, Kq, cq, moduli, kind, 
 @nb.njit(cache=True, inline="always", fastmath=_FM)
 def _affine_element(x, v, nd, t, beta, volume, Kq, cq, moduli, kind, q, Q, f, f_hg):
     """Add the forces of an affine element with nodes nd (8,) into f (and f_hg)."""
-    B = beta[t]
+    B = _base(beta, t)
     X0, X1, X2 = _transform(x, nd)
     F = _affine_gradient(X0, X1, X2, B)
     R = _polar(F[0], F[1], F[2], F[3], F[4], F[5], F[6], F[7], F[8])
@@ -262,7 +282,7 @@ def _affine_element(x, v, nd, t, beta, volume, Kq, cq, moduli, kind, q, Q, f, f_
 def _affine_pair(x, v, na, nb_, ta, tb, beta, volume, Kq, cq, moduli, hg_kind, q, Q, f, f_hg):
     """:func:`_affine_element` of two elements, their polar decompositions interleaved (the
     same numbers as one at a time)."""
-    Ba, Bb = beta[ta], beta[tb]
+    Ba, Bb = _base(beta, ta), _base(beta, tb)
     Xa0, Xa1, Xa2 = _transform(x, na)
     Xb0, Xb1, Xb2 = _transform(x, nb_)
     Fa = _affine_gradient(Xa0, Xa1, Xa2, Ba)
@@ -270,6 +290,117 @@ def _affine_pair(x, v, na, nb_, ta, tb, beta, volume, Kq, cq, moduli, hg_kind, q
     Ra, Rb = polar_pair(Fa, Fb)
     _affine_finish(v, na, ta, Ba, Xa0, Xa1, Xa2, Fa, Ra, volume, Kq, cq, moduli, hg_kind[ta], q, Q, f, f_hg)
     _affine_finish(v, nb_, tb, Bb, Xb0, Xb1, Xb2, Fb, Rb, volume, Kq, cq, moduli, hg_kind[tb], q, Q, f, f_hg)
+
+
+#: Elements per block of the box path (:func:`_box_block`): its loops run over all BLOCK lanes
+#: (a compile-time trip count and row stride, so that the compiler vectorizes them).
+BLOCK = 16
+#: Rows of a block's scratch (BLOCK lanes each): positions, type data (beta[:3], lambda, mu, V,
+#: the 24 entries of Kq), Walsh coefficients, F, R, Newton's done flag, nodal forces.
+_P, _T, _C, _F, _R, _DONE, _OUT, BLOCK_ROWS = 0, 24, 60, 81, 90, 99, 100, 124
+
+
+@nb.njit(cache=True, inline="always")
+def _boxes(affine, kind, cq, t):
+    """Whether type t takes the box path: affine, block-sparse Kq, no viscous part."""
+    return affine[t] != 0 and kind[t] == HG_BLOCKS and cq[t] == 0.0
+
+
+@nb.njit(cache=True, inline="always")
+def _lanes(S, r, e):
+    """Rows r:r + 9 of lane e of a block's scratch S (9-tuple)."""
+    return (S[r * BLOCK + e], S[(r + 1) * BLOCK + e], S[(r + 2) * BLOCK + e], S[(r + 3) * BLOCK + e],
+            S[(r + 4) * BLOCK + e], S[(r + 5) * BLOCK + e], S[(r + 6) * BLOCK + e], S[(r + 7) * BLOCK + e],
+            S[(r + 8) * BLOCK + e])
+
+
+@nb.njit(cache=True, inline="always")
+def _lanes7(S, r, e):
+    """Rows r:r + 7 of lane e of S (the Walsh coefficients of one component)."""
+    return (S[r * BLOCK + e], S[(r + 1) * BLOCK + e], S[(r + 2) * BLOCK + e], S[(r + 3) * BLOCK + e],
+            S[(r + 4) * BLOCK + e], S[(r + 5) * BLOCK + e], S[(r + 6) * BLOCK + e])
+
+
+@nb.njit(cache=True, inline="always")
+def _lane_wht(S, r, e):
+    """:func:`_wht` of rows r:r + 8 of lane e of S (the 8 nodal values of one component)."""
+    return _wht(S[r * BLOCK + e], S[(r + 1) * BLOCK + e], S[(r + 2) * BLOCK + e], S[(r + 3) * BLOCK + e],
+                S[(r + 4) * BLOCK + e], S[(r + 5) * BLOCK + e], S[(r + 6) * BLOCK + e], S[(r + 7) * BLOCK + e])
+
+
+@nb.njit(cache=True, inline="always")
+def _gather_lane(x, nodes, type_id, beta, volume, Kq, moduli, g, e, S):
+    """Lane e of S: the positions of element g and its type's data."""
+    nd = nodes[g]
+    t = type_id[g]
+    for a in range(8):
+        k = nd[a]
+        S[(_P + a) * BLOCK + e] = x[k, 0]
+        S[(_P + 8 + a) * BLOCK + e] = x[k, 1]
+        S[(_P + 16 + a) * BLOCK + e] = x[k, 2]
+    B = _base(beta, t)
+    for j in range(9):
+        S[(_T + j) * BLOCK + e] = B[j]
+    S[(_T + 9) * BLOCK + e], S[(_T + 10) * BLOCK + e], S[(_T + 11) * BLOCK + e] = moduli[t, 0], moduli[t, 1], volume[t]
+    K = _blocks_of(Kq, t)
+    for j in range(24):
+        S[(_T + 12 + j) * BLOCK + e] = K[j]
+
+
+@nb.njit(cache=True, fastmath=_FM, error_model="numpy")
+def _box_block(x, nodes, type_id, beta, volume, Kq, moduli, e0, n, S, f):
+    """Add the forces of the n <= BLOCK box-path elements e0:e0 + n into f: the steps of
+    :func:`_affine_element` taken one at a time over the block, each a loop over the BLOCK
+    lanes that the compiler vectorizes (the same operations per element, so the same numbers;
+    Newton's iteration stops for each element at its own test). Lanes past n repeat the last
+    element and are not added. S: scratch (BLOCK_ROWS * BLOCK,)."""
+    for e in range(BLOCK):                               # gather (scalar)
+        _gather_lane(x, nodes, type_id, beta, volume, Kq, moduli, e0 + min(e, n - 1), e, S)
+    for e in range(BLOCK):                               # Walsh coefficients, F; R = F
+        X0, X1, X2 = _lane_wht(S, _P, e), _lane_wht(S, _P + 8, e), _lane_wht(S, _P + 16, e)
+        F = _affine_gradient(X0, X1, X2, _lanes(S, _T, e))
+        for j in range(7):
+            S[(_C + j) * BLOCK + e] = X0[j]
+            S[(_C + 7 + j) * BLOCK + e] = X1[j]
+            S[(_C + 14 + j) * BLOCK + e] = X2[j]
+        for j in range(9):
+            S[(_F + j) * BLOCK + e] = F[j]
+            S[(_R + j) * BLOCK + e] = F[j]
+        S[_DONE * BLOCK + e] = 0.0
+    for _ in range(POLAR_MAX_ITER):                      # Newton (hex8._polar), masked per element
+        left = 0
+        for e in range(BLOCK):
+            r = _lanes(S, _R, e)
+            rn, change2 = _newton(r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8])
+            keep = S[_DONE * BLOCK + e] != 0.0
+            for j in range(9):
+                S[(_R + j) * BLOCK + e] = r[j] if keep else rn[j]
+            stop = keep or change2 < POLAR_TOL * POLAR_TOL
+            S[_DONE * BLOCK + e] = 1.0 if stop else 0.0
+            left += 0 if stop else 1
+        if left == 0:
+            break
+    for e in range(BLOCK):                               # stress, hourglass, nodal forces
+        X0, X1, X2 = _lanes7(S, _C, e), _lanes7(S, _C + 7, e), _lanes7(S, _C + 14, e)
+        F, R, B = _lanes(S, _F, e), _lanes(S, _R, e), _lanes(S, _T, e)
+        s, _ = _stress(R, F, S[(_T + 9) * BLOCK + e], S[(_T + 10) * BLOCK + e], S[(_T + 11) * BLOCK + e])
+        Sr = _rotated_stress(R, s)
+        K = _lanes(S, _T + 12, e) + _lanes(S, _T + 21, e) + _lanes7(S, _T + 30, e)[:6]
+        H0, H1, H2 = _box_hourglass(R, X0, X1, X2, K)
+        f0 = _affine_nodal(Sr[0], Sr[1], Sr[2], B, H0[0], H0[1], H0[2], H0[3])
+        f1 = _affine_nodal(Sr[3], Sr[4], Sr[5], B, H1[0], H1[1], H1[2], H1[3])
+        f2 = _affine_nodal(Sr[6], Sr[7], Sr[8], B, H2[0], H2[1], H2[2], H2[3])
+        for a in range(8):
+            S[(_OUT + a) * BLOCK + e] = f0[a]
+            S[(_OUT + 8 + a) * BLOCK + e] = f1[a]
+            S[(_OUT + 16 + a) * BLOCK + e] = f2[a]
+    for e in range(n):                                   # scatter (scalar, in element order)
+        nd = nodes[e0 + e]
+        for a in range(8):
+            k = nd[a]
+            f[k, 0] += S[(_OUT + a) * BLOCK + e]
+            f[k, 1] += S[(_OUT + 8 + a) * BLOCK + e]
+            f[k, 2] += S[(_OUT + 16 + a) * BLOCK + e]
 
 
 @nb.njit(cache=True, inline="always", fastmath=_FM)
@@ -325,13 +456,22 @@ def _general_element(x, v, nd, t, b, gamma, volume, Kq, cq, moduli, kind, dx, h,
 @nb.njit(cache=True, fastmath=_FM, error_model="numpy")
 def _point_range(x, v, nodes, type_id, b, gamma, beta, affine, volume, Kq, cq, moduli, hg_kind, lo, hi, f, f_hg):
     """Add the forces of rows lo:hi of the element lists into f (n_rows, 3) [N], the viscous
-    part also into f_hg; consecutive affine elements two at a time (:func:`_affine_pair`)."""
+    part also into f_hg; runs of box-path elements in blocks (:func:`_box_block`), other
+    consecutive affine elements two at a time (:func:`_affine_pair`)."""
     dx = np.empty((8, 3))
     h, q, Q, H = np.empty(12), np.empty(12), np.empty(12), np.empty(12)
+    S = np.empty(BLOCK_ROWS * BLOCK)
     e = lo
     while e < hi:
         t = type_id[e]
-        if affine[t] and e + 1 < hi and affine[type_id[e + 1]]:
+        if _boxes(affine, hg_kind, cq, t):
+            n = 1
+            while n < BLOCK and e + n < hi and _boxes(affine, hg_kind, cq, type_id[e + n]):
+                n += 1
+            _box_block(x, nodes, type_id, beta, volume, Kq, moduli, e, n, S, f)
+            e += n
+            continue
+        if affine[t] and e + 1 < hi and affine[type_id[e + 1]] and not _boxes(affine, hg_kind, cq, type_id[e + 1]):
             _affine_pair(x, v, nodes[e], nodes[e + 1], t, type_id[e + 1], beta, volume, Kq, cq, moduli, hg_kind, q, Q,
                          f, f_hg)
             e += 2
@@ -380,7 +520,7 @@ def _point_energies_range(x, nodes, type_id, b, gamma, beta, affine, volume, Kq,
         nd = nodes[e]
         if affine[t]:
             X0, X1, X2 = _transform(x, nd)
-            F = _affine_gradient(X0, X1, X2, beta[t])
+            F = _affine_gradient(X0, X1, X2, _base(beta, t))
             for al in range(4):
                 h[3 * al], h[3 * al + 1], h[3 * al + 2] = X0[3 + al], X1[3 + al], X2[3 + al]
         else:
