@@ -594,12 +594,12 @@ def test_box_blocks_give_the_numbers_of_one_element_at_a_time(spec):
     assert set(h.point.hg_kind) == {onepoint.HG_BLOCKS} and h.n_hex > 3 * onepoint.BLOCK
     scale = np.where(X[:, 0] < np.median(X[:, 0]), 0.0, rng.uniform(0.0, 0.05, len(X)))[:, None]
     x = (X + scale * 1e-3 * rng.normal(size=X.shape)) @ Rotation.from_rotvec([0.3, -1.2, 0.8]).as_matrix().T
-    args = list(h.point.kernel_args())           # b, gamma, beta, affine, volume, Kq, cq, moduli, hg_kind
+    args = list(h.point.kernel_args())           # b, gamma, beta, affine, volume, Kq, cq, moduli, hg_kind, box
     for cut in (0, 7):                           # every 7th type on the full-Kq product: runs cut short
         kind = args[8].copy()
         if cut:
             kind[::cut] = onepoint.HG_FULL
-        run_args = (*args[:8], kind)
+        run_args = (*args[:8], kind, args[9])
         nodes = h.nodes.astype(np.uint32)
         f = np.zeros_like(x)
         onepoint.point_forces(x, x, nodes, np.array([0, h.n_hex]), h.type_id, *run_args, f, np.zeros((0, 3)))

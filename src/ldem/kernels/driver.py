@@ -56,13 +56,13 @@ def _chunk_forces(c, step, xi, vi, f, f_hg, ghosts, bars, mhex, phex, viscous):
     ghost_node, ghost_lo, n_nodes = ghosts
     ab, table, rec, hist, crush, brk, bar_lo, law = bars
     X, m_nodes, m_lo, m_type, K, dNdX = mhex
-    p_nodes, p_lo, p_type, pb, pgamma, pbeta, paffine, pvolume, pKq, pcq, pmoduli, pkind = phex
+    p_nodes, p_lo, p_type, pb, pgamma, pbeta, paffine, pvolume, pKq, pcq, pmoduli, pkind, pbox = phex
     fill_ghosts(xi, ghost_node, ghost_lo, n_nodes, c)
     if viscous:
         fill_ghosts(vi, ghost_node, ghost_lo, n_nodes, c)
     bar_chunk(xi, ab, table, rec, hist, crush, brk, bar_lo, step, law, c, f)
     hex_chunk(xi, X, m_nodes, m_lo, m_type, K, dNdX, c, f)
-    point_chunk(xi, vi, p_nodes, p_lo, p_type, pb, pgamma, pbeta, paffine, pvolume, pKq, pcq, pmoduli, pkind,
+    point_chunk(xi, vi, p_nodes, p_lo, p_type, pb, pgamma, pbeta, paffine, pvolume, pKq, pcq, pmoduli, pkind, pbox,
                 c, f, f_hg)
 
 
@@ -93,7 +93,7 @@ def advance_steps(first, n, dt, alpha, xa, xb, va, vb, bufs, nodes, ghosts, bars
     bufs = (f, f_hg), nodes, ghosts, cons, loads : as ldem.kernels.integrate.update_chunk;
     bars = (ab, table, rec, hist, crush, brk, lo, law) (ldem.kernels.bars.bar_forces); mhex = (X, nodes, lo,
     type, K, dNdX) (ldem.kernels.hex8.hex_forces, X extended); phex = (nodes, lo, type, b,
-    gamma, beta, affine, volume, Kq, cq, moduli, hg_kind) (ldem.kernels.onepoint.point_forces);
+    gamma, beta, affine, volume, Kq, cq, moduli, hg_kind, box) (ldem.kernels.onepoint.point_forces);
     foam = (nodes, b, volume, elastic, strength, eps_p, w_p) of the crushable-foam hexahedra
     (ldem.kernels.foam.foam_forces; none: zero rows), eps_p and w_p advanced; modules : the
     crushable modules' arrays (ldem.kernels.modules.module_chunk; none: zero rows), their

@@ -92,14 +92,29 @@ def _base(beta, t):
     return B[0, 0], B[0, 1], B[0, 2], B[1, 0], B[1, 1], B[1, 2], B[2, 0], B[2, 1], B[2, 2]
 
 
+#: The 24 entries of a box's block-sparse Kq (HG_BLOCKS: warping (0, 4, 8), bending (1, 3),
+#: (2, 6), (5, 7), twist 9, 10, 11), in the order :func:`_box_hourglass` reads them.
+BOX_KQ = ((0, 0), (0, 4), (0, 8), (4, 0), (4, 4), (4, 8), (8, 0), (8, 4), (8, 8), (1, 1), (1, 3), (3, 1), (3, 3),
+          (2, 2), (2, 6), (6, 2), (6, 6), (5, 5), (5, 7), (7, 5), (7, 7), (9, 9), (10, 10), (11, 11))
+
+
 @nb.njit(cache=True, inline="always")
 def _blocks_of(Kq, t):
-    """The 24 entries of a box's block-sparse Kq[t] (HG_BLOCKS: warping (0, 4, 8), bending
-    (1, 3), (2, 6), (5, 7), twist 9, 10, 11) as a tuple, in the order :func:`_box_hourglass` reads."""
+    """The entries BOX_KQ of Kq[t] (24-tuple)."""
     K = Kq[t]
     return (K[0, 0], K[0, 4], K[0, 8], K[4, 0], K[4, 4], K[4, 8], K[8, 0], K[8, 4], K[8, 8],
             K[1, 1], K[1, 3], K[3, 1], K[3, 3], K[2, 2], K[2, 6], K[6, 2], K[6, 6],
             K[5, 5], K[5, 7], K[7, 5], K[7, 7], K[9, 9], K[10, 10], K[11, 11])
+
+
+def box_data(beta, volume, Kq, moduli) -> np.ndarray:
+    """(n_types, 36) per type, what the box path (:func:`_box_block`) reads, in one row:
+    beta[:3] (9, row-major) [1/m], lambda, mu [Pa], volume [m^3], the entries BOX_KQ of Kq
+    [N/m] (one contiguous row per type instead of reads spread over four arrays)."""
+    n = len(volume)
+    rows, cols = np.array(BOX_KQ).T
+    return np.ascontiguousarray(np.column_stack([np.reshape(beta[:, :3], (n, 9)), moduli, volume,
+                                                 Kq[:, rows, cols]]).reshape(n, 36), dtype=np.float64)
 
 
 # --- shared parts ----------------------------------------------------------------------
@@ -329,8 +344,8 @@ def _lane_wht(S, r, e):
 
 
 @nb.njit(cache=True, inline="always")
-def _gather_lane(x, nodes, type_id, beta, volume, Kq, moduli, g, e, S):
-    """Lane e of S: the positions of element g and its type's data."""
+def _gather_lane(x, nodes, type_id, box, g, e, S):
+    """Lane e of S: the positions of element g and its type's row of ``box``."""
     nd = nodes[g]
     t = type_id[g]
     for a in range(8):
@@ -338,24 +353,19 @@ def _gather_lane(x, nodes, type_id, beta, volume, Kq, moduli, g, e, S):
         S[(_P + a) * BLOCK + e] = x[k, 0]
         S[(_P + 8 + a) * BLOCK + e] = x[k, 1]
         S[(_P + 16 + a) * BLOCK + e] = x[k, 2]
-    B = _base(beta, t)
-    for j in range(9):
-        S[(_T + j) * BLOCK + e] = B[j]
-    S[(_T + 9) * BLOCK + e], S[(_T + 10) * BLOCK + e], S[(_T + 11) * BLOCK + e] = moduli[t, 0], moduli[t, 1], volume[t]
-    K = _blocks_of(Kq, t)
-    for j in range(24):
-        S[(_T + 12 + j) * BLOCK + e] = K[j]
+    for j in range(36):
+        S[(_T + j) * BLOCK + e] = box[t, j]
 
 
 @nb.njit(cache=True, fastmath=_FM, error_model="numpy")
-def _box_block(x, nodes, type_id, beta, volume, Kq, moduli, e0, n, S, f):
+def _box_block(x, nodes, type_id, box, e0, n, S, f):
     """Add the forces of the n <= BLOCK box-path elements e0:e0 + n into f: the steps of
     :func:`_affine_element` taken one at a time over the block, each a loop over the BLOCK
     lanes that the compiler vectorizes (the same operations per element, so the same numbers;
     Newton's iteration stops for each element at its own test). Lanes past n repeat the last
-    element and are not added. S: scratch (BLOCK_ROWS * BLOCK,)."""
+    element and are not added. box: :func:`box_data`; S: scratch (BLOCK_ROWS * BLOCK,)."""
     for e in range(BLOCK):                               # gather (scalar)
-        _gather_lane(x, nodes, type_id, beta, volume, Kq, moduli, e0 + min(e, n - 1), e, S)
+        _gather_lane(x, nodes, type_id, box, e0 + min(e, n - 1), e, S)
     for e in range(BLOCK):                               # Walsh coefficients, F; R = F
         X0, X1, X2 = _lane_wht(S, _P, e), _lane_wht(S, _P + 8, e), _lane_wht(S, _P + 16, e)
         F = _affine_gradient(X0, X1, X2, _lanes(S, _T, e))
@@ -454,7 +464,8 @@ def _general_element(x, v, nd, t, b, gamma, volume, Kq, cq, moduli, kind, dx, h,
 # --- kernels ---------------------------------------------------------------------------
 
 @nb.njit(cache=True, fastmath=_FM, error_model="numpy")
-def _point_range(x, v, nodes, type_id, b, gamma, beta, affine, volume, Kq, cq, moduli, hg_kind, lo, hi, f, f_hg):
+def _point_range(x, v, nodes, type_id, b, gamma, beta, affine, volume, Kq, cq, moduli, hg_kind, box, lo, hi, f,
+                 f_hg):
     """Add the forces of rows lo:hi of the element lists into f (n_rows, 3) [N], the viscous
     part also into f_hg; runs of box-path elements in blocks (:func:`_box_block`), other
     consecutive affine elements two at a time (:func:`_affine_pair`)."""
@@ -468,7 +479,7 @@ def _point_range(x, v, nodes, type_id, b, gamma, beta, affine, volume, Kq, cq, m
             n = 1
             while n < BLOCK and e + n < hi and _boxes(affine, hg_kind, cq, type_id[e + n]):
                 n += 1
-            _box_block(x, nodes, type_id, beta, volume, Kq, moduli, e, n, S, f)
+            _box_block(x, nodes, type_id, box, e, n, S, f)
             e += n
             continue
         if affine[t] and e + 1 < hi and affine[type_id[e + 1]] and not _boxes(affine, hg_kind, cq, type_id[e + 1]):
@@ -485,14 +496,14 @@ def _point_range(x, v, nodes, type_id, b, gamma, beta, affine, volume, Kq, cq, m
 
 
 @nb.njit(cache=True)
-def point_chunk(x, v, nodes, lo, type_id, b, gamma, beta, affine, volume, Kq, cq, moduli, hg_kind, c, f, f_hg):
+def point_chunk(x, v, nodes, lo, type_id, b, gamma, beta, affine, volume, Kq, cq, moduli, hg_kind, box, c, f, f_hg):
     """Add the forces of chunk c's elements into f and f_hg (ldem.kernels.owned)."""
-    _point_range(x, v, nodes, type_id, b, gamma, beta, affine, volume, Kq, cq, moduli, hg_kind, lo[c], lo[c + 1],
+    _point_range(x, v, nodes, type_id, b, gamma, beta, affine, volume, Kq, cq, moduli, hg_kind, box, lo[c], lo[c + 1],
                  f, f_hg)
 
 
 @nb.njit(cache=True, parallel=True)
-def point_forces(x, v, nodes, lo, type_id, b, gamma, beta, affine, volume, Kq, cq, moduli, hg_kind, f, f_hg):
+def point_forces(x, v, nodes, lo, type_id, b, gamma, beta, affine, volume, Kq, cq, moduli, hg_kind, box, f, f_hg):
     """Add the internal forces of the vector kernel's hexahedra into f.
 
     x : (n_rows, 3) current positions [m], v : (n_rows, 3) velocities v(t_n - dt/2) [m/s]
@@ -502,12 +513,13 @@ def point_forces(x, v, nodes, lo, type_id, b, gamma, beta, affine, volume, Kq, c
     into the per-type data of ldem.model.elements.OnePointData (``kernel_args()``): b
     (n_types, 8, 3) [1/m], gamma (n_types, 4, 8), beta (n_types, 7, 3) [1/m], affine
     (n_types,) int8, volume (n_types,) [m^3], Kq (n_types, 12, 12) [N/m], cq (n_types,)
-    [N s/m], moduli (n_types, 2) lambda, mu [Pa], hg_kind (n_types,) int8; f : (n_rows, 3)
-    [N], added to; f_hg : the viscous hourglass forces alone, added too (same shape; (0, 3)
+    [N s/m], moduli (n_types, 2) lambda, mu [Pa], hg_kind (n_types,) int8, box (n_types, 36)
+    (:func:`box_data`); f : (n_rows, 3) [N], added to; f_hg : the viscous hourglass forces alone, added too (same shape; (0, 3)
     when no type is viscous).
     """
     for c in nb.prange(lo.shape[0] - 1):
-        point_chunk(x, v, nodes, lo, type_id, b, gamma, beta, affine, volume, Kq, cq, moduli, hg_kind, c, f, f_hg)
+        point_chunk(x, v, nodes, lo, type_id, b, gamma, beta, affine, volume, Kq, cq, moduli, hg_kind, box, c, f,
+                    f_hg)
 
 
 @nb.njit(cache=True, fastmath=_FM)

@@ -30,6 +30,7 @@ from functools import cached_property
 import numpy as np
 
 from ldem.errors import InputError
+from ldem.kernels.onepoint import box_data
 from ldem.model import hourglass as hg
 from ldem.model.formulation import ElementSpec
 from ldem.model.hourglass import elasticity_matrix
@@ -72,7 +73,12 @@ class OnePointData:
     def kernel_args(self) -> tuple:
         """The per-type arguments of ldem.kernels.onepoint.point_forces."""
         return (self.b, self.gamma, self.beta, self.affine, self.volume, self.Kq, self.cq, self.moduli,
-                self.hg_kind)
+                self.hg_kind, self.box)
+
+    @cached_property
+    def box(self) -> np.ndarray:
+        """(n_types, 36): the box path's row per type (ldem.kernels.onepoint.box_data)."""
+        return box_data(self.beta, self.volume, self.Kq, self.moduli)
 
     def energy_args(self) -> tuple:
         """The per-type arguments of ldem.kernels.onepoint.point_energies."""
