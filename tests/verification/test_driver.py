@@ -107,6 +107,33 @@ def test_driver_is_step_repeated_bit_for_bit(hybrid, n_chunks):
     assert peak == ref_peak and peak[0] > 0
 
 
+def test_driver_leaves_held_dofs_to_the_leapfrog_only_when_they_rest(hybrid):
+    """The driver imposes only the moving DOFs (the pull) while the fixed support rests at its
+    reference position, and all of them from a state where a held DOF is displaced: step()
+    repeated, bit for bit, in both cases (the support's DOF is set back to its position)."""
+    model, dt = hybrid
+    work = Workspace.of(model, 2)
+    assert 0 < len(work.c_moving) < len(work.c_node) and work.held_at_rest(State.initial(model))
+    for displaced in (False, True):
+        states = []
+        for run in ("steps", "driver"):
+            state, w = State.initial(model), Workspace.of(model, 2)
+            if displaced:
+                state.x[w.c_node[0], w.c_comp[0]] += 1e-6
+            assert w.held_at_rest(state) == (not displaced)
+            if run == "steps":
+                for _ in range(300):
+                    step(model, state, dt, alpha=2e3, work=w)
+            else:
+                advance(model, state, dt, 300, w, alpha=2e3)
+            states.append(state)
+        ref, got = states
+        for name in ARRAYS:
+            np.testing.assert_array_equal(getattr(got, name), getattr(ref, name), err_msg=name)
+        for name in WORKS:
+            assert getattr(got, name) == getattr(ref, name), name
+
+
 @pytest.mark.parametrize("n_chunks", [1, 2])
 def test_driver_is_step_repeated_bit_for_bit_with_crushing(n_chunks):
     model, dt = hybrid_model(sigma_c=XPS_SIGMA_C)

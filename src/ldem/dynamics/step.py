@@ -58,7 +58,10 @@ class Workspace:
     inv_mass, mass (n_nodes,) [1/kg, kg], fixed (n_nodes,) uint8 (bit d: DOF d constrained);
     the constrained DOFs c_node, c_comp, c_group (n_c,) (node-set order within each
     constraint) with their chunk lists c_ids, c_lo and per-DOF terms c_f (n_c,), c_out
-    (n_c, 4); the reaction of each constraint (n_constraints,) [N]; the force DOFs fd_node,
+    (n_c, 4); c_moving (n_m,) the DOFs the compiled driver imposes (those of constraints that
+    prescribe a motion or measure the load; a DOF held at rest at its reference position needs
+    nothing beyond the leapfrog's hold) with their chunk lists c_moving_ids, c_moving_lo;
+    the reaction of each constraint (n_constraints,) [N]; the force DOFs fd_node,
     fd_comp, fd_force (n_fd,), fd_ids, fd_lo, fd_last (the last entry of each DOF), fd_w;
     force_dofs ((ids, component) per force); parts (n_chunks, 2); contact : the rigid bodies'
     ContactArrays (ldem.dynamics.contact); cn_node, cn_lo : the contact nodes chunk by chunk,
@@ -94,6 +97,9 @@ class Workspace:
     c_lo: np.ndarray
     c_f: np.ndarray
     c_out: np.ndarray
+    c_moving: np.ndarray
+    c_moving_ids: np.ndarray
+    c_moving_lo: np.ndarray
     reaction: np.ndarray
     fd_node: np.ndarray
     fd_comp: np.ndarray
@@ -143,6 +149,10 @@ class Workspace:
         bar_home = np.empty(model.bars.n_bars, np.int64)
         bar_home[bars.ids[home]] = home
         c_ids, c_lo = part.dofs(c_node)
+        measured = model.load.name if model.load is not None else None
+        moves = np.array([c.displacement != 0.0 or c.name == measured for c in model.constraints], bool)
+        c_moving = np.flatnonzero(moves[c_group]) if len(c_group) else np.zeros(0, np.int64)
+        c_moving_ids, c_moving_lo = part.dofs(c_node[c_moving])
         fd_ids, fd_lo = part.dofs(fd_node)
         contact = ContactArrays.of(model)
         touched = np.unique(contact.ids)
@@ -159,7 +169,8 @@ class Workspace:
             f=np.zeros((rows, 3)), f_hg=np.zeros((rows if viscous else 0, 3)), f_ext=np.zeros((n, 3)),
             inv_mass=inv_mass, mass=mass, fixed=fixed,
             c_node=c_node, c_comp=c_comp, c_group=c_group, c_ids=c_ids, c_lo=c_lo, c_f=np.zeros(len(c_node)),
-            c_out=np.zeros((len(c_node), 4)), reaction=np.zeros(max(1, len(model.constraints))),
+            c_out=np.zeros((len(c_node), 4)), c_moving=c_moving, c_moving_ids=c_moving_ids, c_moving_lo=c_moving_lo,
+            reaction=np.zeros(max(1, len(model.constraints))),
             fd_node=fd_node, fd_comp=fd_comp, fd_force=fd_force, fd_ids=fd_ids, fd_lo=fd_lo, fd_last=fd_last,
             fd_w=np.zeros(len(fd_node)), force_dofs=tuple((model.node_sets[f.node_set], f.component)
                                                           for f in model.forces),
@@ -183,6 +194,29 @@ class Workspace:
     def cons(self, state) -> tuple:
         return (self.X_ext, self.c_node, self.c_comp, self.c_group, self.c_ids, self.c_lo, state.c_vel, self.c_f,
                 self.c_out)
+
+    def held_at_rest(self, state) -> bool:
+        """Whether every constrained DOF outside c_moving is at rest at its reference position
+        (then the driver may leave it to the leapfrog's hold: the constraint would set the same
+        position and velocity, with no work)."""
+        held = np.ones(len(self.c_node), bool)
+        held[self.c_moving] = False
+        i, d = self.c_node[held], self.c_comp[held]
+        return bool(np.all(state.c_vel[held] == 0.0) and np.array_equal(state.x[i, d], self.X_ext[i, d]))
+
+    def moving_cons(self, state) -> tuple:
+        """:meth:`cons` of the DOFs c_moving alone (copies; :meth:`save_moving` writes them back)."""
+        k = self.c_moving
+        return (self.X_ext, self.c_node[k], self.c_comp[k], self.c_group[k], self.c_moving_ids, self.c_moving_lo,
+                state.c_vel[k], self.c_f[k], self.c_out[k])
+
+    def save_moving(self, state, cons) -> None:
+        """Write the per-DOF arrays of :meth:`moving_cons` back; the held DOFs' terms are zero
+        (their reactions are not summed: the driver reads only the load's)."""
+        k = self.c_moving
+        state.c_vel[k], self.c_f[k] = cons[6], cons[7]
+        self.c_out[:] = 0.0
+        self.c_out[k] = cons[8]
 
     @property
     def loads(self) -> tuple:
@@ -415,11 +449,15 @@ def advance(model, state: State, dt: float, n: int, work: Workspace, *, alpha: f
     contact = (a.ids, a.lo, a.k, a.body, *centre_steps(model, steps, dt), state.theta, a.f, state.anchor, a.fc, a.out,
                w.cn_node, w.cn_lo)
     w.load(state)
+    moving = len(w.c_moving) < len(w.c_node) and w.held_at_rest(state)
+    cons = w.moving_cons(state) if moving else w.cons(state)
     in_b = advance_steps(state.step, n, dt, alpha, w.xa, w.xb, w.va, w.vb, w.bufs, w.nodes, w.ghosts, w.bars(model),
                          w.matrix_hexes(model), w.vector_hexes(model), w.foam(model, state),
-                         w.modules(model, state), w.cons(state), w.loads,
+                         w.modules(model, state), cons, w.loads,
                          w.reaction, group_u,
                          f_vals, bool(model.forces), load_measure(model, w, state.step, n, dt), contact, acc)
+    if moving:
+        w.save_moving(state, cons)
     w.save_history(state)
     w.save_motion(state, in_b=bool(in_b))
     state.work_external, state.work_damping, state.work_hourglass_damping = (float(v) for v in acc[:3])
