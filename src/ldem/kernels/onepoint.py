@@ -19,8 +19,10 @@ Affine types (parallelepipeds, and type 1 on any shape: b_a = B s_a, gamma = Gam
 vectors; ldem.model.hourglass.walsh_form) take the sums over the 8 nodes as fast Walsh
 transforms in the basis (xi, eta, zeta, eta zeta, zeta xi, xi eta, xi eta zeta) of the nodal
 signs (:func:`_wht`, :func:`_iwht`: 24 additions per component instead of 8 x 7
-multiply-adds), with B = beta[:3].T; the other types loop over b and gamma. The NumPy
-references (``*_ref``) are in ldem.kernels.reference.
+multiply-adds), with B = beta[:3].T; the other types loop over b and gamma. Boxes (affine,
+block-sparse Kq, no viscous part) run BLOCK at a time (:func:`_box_block`): each step of the
+element is a loop over the block's lanes that the compiler vectorizes, with the numbers of one
+element at a time. The NumPy references (``*_ref``) are in ldem.kernels.reference.
 """
 
 from __future__ import annotations
