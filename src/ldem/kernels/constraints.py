@@ -40,17 +40,10 @@ def constrain(x, x_out, v_out, X, mass, c_node, c_comp, c_group, c_ids, lo, hi, 
     for k in range(lo, hi):
         j = c_ids[k]
         i, d, g = c_node[j], c_comp[j], c_group[j]
+        m = mass[i]
         v_old = c_vel[j]
         x_old = x[i, d]
         x_new = X[i, d] + group_u[g]
-        if v_old == 0.0 and x_new == x_old:
-            # a DOF held at rest (a support, a symmetry plane): the expressions below with
-            # v_new = vm = 0, without their divisions (the same numbers); the leapfrog left
-            # x_out = x_old and v_out = 0 already
-            c_out[j, 0] = c_f[j] + mass[i] * (0.0 + alpha * 0.0)
-            c_out[j, 1], c_out[j, 2], c_out[j, 3] = c_out[j, 0] * dt * 0.0, 0.0, 0.0
-            continue
-        m = mass[i]
         v_new = (x_new - x_old) / dt
         vm = 0.5 * (v_old + v_new)
         r = c_f[j] + m * ((v_new - v_old) / dt + alpha * vm)

@@ -94,29 +94,33 @@ def _base(beta, t):
     return B[0, 0], B[0, 1], B[0, 2], B[1, 0], B[1, 1], B[1, 2], B[2, 0], B[2, 1], B[2, 2]
 
 
-#: The 24 entries of a box's block-sparse Kq (HG_BLOCKS: warping (0, 4, 8), bending (1, 3),
-#: (2, 6), (5, 7), twist 9, 10, 11), in the order :func:`_box_hourglass` reads them.
-BOX_KQ = ((0, 0), (0, 4), (0, 8), (4, 0), (4, 4), (4, 8), (8, 0), (8, 4), (8, 8), (1, 1), (1, 3), (3, 1), (3, 3),
-          (2, 2), (2, 6), (6, 2), (6, 6), (5, 5), (5, 7), (7, 5), (7, 7), (9, 9), (10, 10), (11, 11))
-
-
 @nb.njit(cache=True, inline="always")
 def _blocks_of(Kq, t):
-    """The entries BOX_KQ of Kq[t] (24-tuple)."""
+    """The 24 entries of a box's block-sparse Kq[t] (HG_BLOCKS: warping (0, 4, 8), bending
+    (1, 3), (2, 6), (5, 7), twist 9, 10, 11), in the order :func:`_box_hourglass` reads them."""
     K = Kq[t]
     return (K[0, 0], K[0, 4], K[0, 8], K[4, 0], K[4, 4], K[4, 8], K[8, 0], K[8, 4], K[8, 8],
             K[1, 1], K[1, 3], K[3, 1], K[3, 3], K[2, 2], K[2, 6], K[6, 2], K[6, 6],
             K[5, 5], K[5, 7], K[7, 5], K[7, 7], K[9, 9], K[10, 10], K[11, 11])
 
 
-def box_data(beta, volume, Kq, moduli) -> np.ndarray:
+@nb.njit(cache=True)
+def box_data(beta, volume, Kq, moduli):
     """(n_types, 36) per type, what the box path (:func:`_box_block`) reads, in one row:
-    beta[:3] (9, row-major) [1/m], lambda, mu [Pa], volume [m^3], the entries BOX_KQ of Kq
-    [N/m] (one contiguous row per type instead of reads spread over four arrays)."""
-    n = len(volume)
-    rows, cols = np.array(BOX_KQ).T
-    return np.ascontiguousarray(np.column_stack([np.reshape(beta[:, :3], (n, 9)), moduli, volume,
-                                                 Kq[:, rows, cols]]).reshape(n, 36), dtype=np.float64)
+    beta[:3] (:func:`_base`) [1/m], lambda, mu [Pa], volume [m^3], the entries
+    :func:`_blocks_of` of Kq [N/m] (one contiguous row per type instead of reads spread over
+    four arrays)."""
+    n = volume.shape[0]
+    out = np.empty((n, 36))
+    for t in range(n):
+        B = _base(beta, t)
+        K = _blocks_of(Kq, t)
+        for j in range(9):
+            out[t, j] = B[j]
+        out[t, 9], out[t, 10], out[t, 11] = moduli[t, 0], moduli[t, 1], volume[t]
+        for j in range(24):
+            out[t, 12 + j] = K[j]
+    return out
 
 
 # --- shared parts ----------------------------------------------------------------------
@@ -516,8 +520,8 @@ def point_forces(x, v, nodes, lo, type_id, b, gamma, beta, affine, volume, Kq, c
     (n_types, 8, 3) [1/m], gamma (n_types, 4, 8), beta (n_types, 7, 3) [1/m], affine
     (n_types,) int8, volume (n_types,) [m^3], Kq (n_types, 12, 12) [N/m], cq (n_types,)
     [N s/m], moduli (n_types, 2) lambda, mu [Pa], hg_kind (n_types,) int8, box (n_types, 36)
-    (:func:`box_data`); f : (n_rows, 3) [N], added to; f_hg : the viscous hourglass forces alone, added too (same shape; (0, 3)
-    when no type is viscous).
+    (:func:`box_data`); f : (n_rows, 3) [N], added to; f_hg : the viscous hourglass forces
+    alone, added too (same shape; (0, 3) when no type is viscous).
     """
     for c in nb.prange(lo.shape[0] - 1):
         point_chunk(x, v, nodes, lo, type_id, b, gamma, beta, affine, volume, Kq, cq, moduli, hg_kind, box, c, f,
