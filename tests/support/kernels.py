@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ldem.dynamics.partition import node_runs
 from ldem.kernels import bars as kb
 from ldem.kernels import hex8, onepoint
 from ldem.kernels.integrate import update
@@ -83,7 +84,8 @@ def leapfrog(x, v, f_int, f_ext, inv_mass, free, dt, alpha, n_chunks=1):
     loads = (zi, zi, zi, zi.astype(np.int32), lo, zi.astype(np.int8), zf)
     parts = np.zeros((n_chunks, 2))
     x_out, v_out = np.empty_like(x), np.empty_like(v)
-    update(x, x_out, v, v_out, (f, np.zeros((0, 3))), (node_ids, node_lo, inv_mass, mass, fixed),
+    nodes = node_runs(node_ids, node_lo, fixed) + (inv_mass, mass, fixed)
+    update(x, x_out, v, v_out, (f, np.zeros((0, 3))), nodes,
            (zi, lo, n), cons, loads, zf, zf, dt, alpha, True, parts)
     x[:], v[:] = x_out, v_out
     mv2 = parts[:, 0].sum()

@@ -197,8 +197,10 @@ def random_case(rng, law, shape=None):
 
 
 def kernel(lat, x, EA, eps_p, eps_u, hist, law, n_chunks=1, step=7):
+    """The kernel from a consistent state: a bar whose history already reached eps_u broke
+    at an earlier step (3) and keeps it."""
     h = hist.copy()
-    brk = np.full(lat.n_bars, -1, np.int64)
+    brk = np.where(hist >= eps_u, 3, -1).astype(np.int64)
     f = kernels.bar_forces(x, lat.bars, lat.rest_length, EA, eps_p, eps_u, h, brk, step, law, n_chunks)
     return f, h, brk
 
@@ -215,7 +217,9 @@ def test_numba_and_numpy_bar_forces_agree(law):
             assert np.abs(f - f_ref).max() <= REL * scale
             assert np.allclose(h, h_ref, rtol=REL, atol=0)
             assert np.array_equal(brk >= 0, h_ref >= eps_u)
-            assert np.all(brk[brk >= 0] == 7)
+            assert np.array_equal(brk == 3, hist >= eps_u)
+            assert np.all(brk[(brk >= 0) & (hist < eps_u)] == 7)
+            assert np.any(brk == 7)
 
 
 @pytest.mark.parametrize("law", [RESIDUAL, DAMAGE])

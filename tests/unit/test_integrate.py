@@ -14,6 +14,10 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ldem.dynamics.partition import node_runs
 from ldem.dynamics.state import kinetic_energy
 from ldem.kernels.reference import leapfrog_ref
 from tests.support import kernels
@@ -52,6 +56,27 @@ def test_leapfrog_matches_reference(alpha):
         assert power == pytest.approx(p_ref, rel=REL, abs=0 if alpha else 1e-300)
         held = free == 0.0
         assert np.all(v1[held] == 0.0) and np.all(x1[held] == x[held])
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(1, 60), st.integers(1, 4), st.integers(0, 2**32 - 1))
+def test_node_runs_cover_each_chunk_in_order_all_free_or_all_held(n, n_chunks, seed):
+    """The update's runs (ldem.dynamics.partition.node_runs), against their definition: chunk
+    c's runs, concatenated, are its nodes in their order; each run is consecutive ids, all free
+    or all with a DOF held."""
+    rng = np.random.default_rng(seed)
+    owner = rng.integers(0, n_chunks, n)
+    node_ids = np.argsort(owner, kind="stable").astype(np.int32)
+    node_lo = np.searchsorted(owner[node_ids], np.arange(n_chunks + 1)).astype(np.int64)
+    fixed = np.where(rng.random(n) < 0.3, rng.integers(1, 8, n), 0).astype(np.uint8)
+    runs, run_lo = node_runs(node_ids, node_lo, fixed)
+    assert run_lo[0] == 0 and run_lo[-1] == len(runs) and np.all(np.diff(run_lo) >= 0)
+    for c in range(n_chunks):
+        mine = runs[run_lo[c]:run_lo[c + 1]]
+        covered = np.concatenate([np.arange(a, b) for a, b in mine]) if len(mine) else np.zeros(0, int)
+        assert np.array_equal(covered, node_ids[node_lo[c]:node_lo[c + 1]])
+        for a, b in mine:
+            assert b > a and len(set((fixed[a:b] != 0).tolist())) == 1
 
 
 def test_kinetic_energy():

@@ -90,3 +90,23 @@ class Partition:
         own = self.owner[np.asarray(node_of_dof, np.int64)]
         ids = np.argsort(own, kind="stable").astype(np.int32)
         return ids, np.searchsorted(own[ids], np.arange(self.n_chunks + 1)).astype(np.int64)
+
+
+def node_runs(node_ids, node_lo, fixed) -> tuple:
+    """(runs (n_runs, 2) int64 [first, end), run_lo (n_chunks + 1,) int64): each chunk's nodes
+    node_ids[node_lo[c]:node_lo[c + 1]] (ascending) as runs of consecutive ids, cut where
+    ``fixed`` (n_nodes,) turns from zero to non-zero or back, so that each run is all free or
+    all with a DOF held (chunk c: runs run_lo[c]:run_lo[c + 1]). The update loops over a run
+    without an index array, and over a free run without the held test."""
+    held = np.asarray(fixed) != 0
+    runs, run_lo = [], [0]
+    for c in range(len(node_lo) - 1):
+        ids = np.asarray(node_ids[node_lo[c]:node_lo[c + 1]], np.int64)
+        if len(ids):
+            cut = 1 + np.flatnonzero((np.diff(ids) != 1) | (held[ids[1:]] != held[ids[:-1]]))
+            starts = np.concatenate([[0], cut])
+            ends = np.concatenate([cut, [len(ids)]])
+            runs.append(np.column_stack([ids[starts], ids[ends - 1] + 1]))
+        run_lo.append(run_lo[-1] + (len(starts) if len(ids) else 0))
+    return (np.concatenate(runs).astype(np.int64) if runs else np.zeros((0, 2), np.int64),
+            np.array(run_lo, np.int64))

@@ -29,7 +29,7 @@ import numba
 import numpy as np
 
 from ldem.dynamics.contact import ContactArrays, centre_steps, contact_forces
-from ldem.dynamics.partition import Partition
+from ldem.dynamics.partition import Partition, node_runs
 from ldem.dynamics.state import State
 from ldem.kernels.owned import extended
 from ldem.kernels.bars import bar_forces
@@ -56,7 +56,8 @@ class Workspace:
     positions xa, xb and of velocities va, vb, the forces f and the viscous hourglass forces
     f_hg [N] ((0, 3) without viscous elements); f_ext (n_nodes, 3) [N] (the readable step);
     inv_mass, mass (n_nodes,) [1/kg, kg], fixed (n_nodes,) uint8 (bit d: DOF d constrained);
-    the constrained DOFs c_node, c_comp, c_group (n_c,) (node-set order within each
+    node_runs : the chunks' nodes as runs, each all free or all held
+    (ldem.dynamics.partition.node_runs); the constrained DOFs c_node, c_comp, c_group (n_c,) (node-set order within each
     constraint) with their chunk lists c_ids, c_lo and per-DOF terms c_f (n_c,), c_out
     (n_c, 4); c_moving (n_m,) the DOFs the compiled driver imposes (those of constraints that
     prescribe a motion or measure the load; a DOF held at rest at its reference position needs
@@ -114,6 +115,7 @@ class Workspace:
     cn_node: np.ndarray
     cn_lo: np.ndarray
     module_rows: tuple
+    node_runs: tuple
 
     @property
     def n_chunks(self) -> int:
@@ -175,7 +177,8 @@ class Workspace:
             fd_w=np.zeros(len(fd_node)), force_dofs=tuple((model.node_sets[f.node_set], f.component)
                                                           for f in model.forces),
             parts=np.zeros((n_chunks, 2)), contact=contact, cn_node=touched[cn_ids], cn_lo=cn_lo,
-            module_rows=_module_rows(model.bars, model.X, bars.ids, bar_home, n_chunks))
+            module_rows=_module_rows(model.bars, model.X, bars.ids, bar_home, n_chunks),
+            node_runs=node_runs(part.node_ids, part.node_lo, fixed))
 
     # --- the kernels' argument groups ----------------------------------------------------
 
@@ -185,7 +188,7 @@ class Workspace:
 
     @property
     def nodes(self) -> tuple:
-        return self.part.node_ids, self.part.node_lo, self.inv_mass, self.mass, self.fixed
+        return self.node_runs + (self.inv_mass, self.mass, self.fixed)
 
     @property
     def ghosts(self) -> tuple:

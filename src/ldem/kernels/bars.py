@@ -29,7 +29,9 @@ distinct L0, 1 / L0, EA, eps_c, eps_D) and 16 bytes of its own (eps_u and the so
 eps_p / (eps_u - eps_p): :func:`bar_data`) besides its history, and takes one square root and
 one division per bar (eps = (l - L0) / L0 as (l - L0) x 1 / L0, exactly 0 at the rest
 length; F / l = EA s x 1 / l); NumPy's error model (no zero-division test) keeps the loop
-free of branches on the arithmetic. It runs on the chunks of ldem.kernels.owned.
+free of branches on the arithmetic. A bar writes its history (and break step) only when the
+history grows, and the plain law's loop is compiled once per law, on flat views of the
+positions and forces. It runs on the chunks of ldem.kernels.owned.
 """
 
 from __future__ import annotations
@@ -110,6 +112,16 @@ def _add(f, a, b, g, dx, dy, dz):
     f[b, 2] += g * dz
 
 
+@nb.njit(cache=True, inline="always")
+def _grow(hist, brk, j, h0, h, eps_u, step):
+    """Store bar j's new history strain h if it grew from h0 (it never decreases), and its
+    break step if it reached eps_u > 0 now: a bar at rest or unloading writes nothing."""
+    if h > h0:
+        hist[j] = h
+        if h >= eps_u and brk[j] < 0:
+            brk[j] = step
+
+
 @nb.njit(cache=True, fastmath=_FM, error_model="numpy")
 def _crush_range(x, ab, table, rec, hist, crush, brk, step, law, lo, hi, f):
     """:func:`_bar_range` with the compressive cap (module docstring): a loop of its own, so
@@ -124,12 +136,35 @@ def _crush_range(x, ab, table, rec, hist, crush, brk, step, law, lo, hi, f):
         eps_u = rec[j, 0]
         eps = (length - table[k, 0]) * table[k, 1]
         pc = crush[j]
-        s, h = _bar_law(eps - pc, hist[j], eps_u, rec[j, 1], law)
+        h0 = hist[j]
+        s, h = _bar_law(eps - pc, h0, eps_u, rec[j, 1], law)
         s, crush[j] = _crush(s, eps, pc, table[k, 3], table[k, 4])
-        hist[j] = h
-        if h >= eps_u and brk[j] < 0:
-            brk[j] = step
+        _grow(hist, brk, j, h0, h, eps_u, step)
         _add(f, a, b, table[k, 2] * s * inv, dx, dy, dz)
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _plain_range(xf, ab, table, rec, hist, brk, step, law, lo, hi, ff):
+    """The bars lo:hi under the plain law on the flat positions and forces xf, ff (3 n_rows,):
+    inlined with ``law`` a constant, so that the loop holds one law and no test of it."""
+    for j in range(lo, hi):
+        a, b, k = 3 * np.intp(ab[j, 0]), 3 * np.intp(ab[j, 1]), ab[j, 2]
+        dx = xf[b] - xf[a]
+        dy = xf[b + 1] - xf[a + 1]
+        dz = xf[b + 2] - xf[a + 2]
+        length = np.sqrt(dx * dx + dy * dy + dz * dz)
+        inv = 1.0 / length                          # one square root and one division per bar
+        eps_u = rec[j, 0]
+        h0 = hist[j]
+        s, h = _bar_law((length - table[k, 0]) * table[k, 1], h0, eps_u, rec[j, 1], law)
+        _grow(hist, brk, j, h0, h, eps_u, step)
+        g = table[k, 2] * s * inv
+        ff[a] -= g * dx
+        ff[a + 1] -= g * dy
+        ff[a + 2] -= g * dz
+        ff[b] += g * dx
+        ff[b + 1] += g * dy
+        ff[b + 2] += g * dz
 
 
 @nb.njit(cache=True, fastmath=_FM, error_model="numpy")
@@ -138,20 +173,10 @@ def _bar_range(x, ab, table, rec, hist, crush, brk, step, law, lo, hi, f):
     the compressive plastic strains (n,), or (0,) for the plain law."""
     if crush.shape[0] > 0:
         _crush_range(x, ab, table, rec, hist, crush, brk, step, law, lo, hi, f)
-        return
-    for j in range(lo, hi):
-        a, b, k = ab[j, 0], ab[j, 1], ab[j, 2]
-        dx = x[b, 0] - x[a, 0]
-        dy = x[b, 1] - x[a, 1]
-        dz = x[b, 2] - x[a, 2]
-        length = np.sqrt(dx * dx + dy * dy + dz * dz)
-        inv = 1.0 / length                          # one square root and one division per bar
-        eps_u = rec[j, 0]
-        s, h = _bar_law((length - table[k, 0]) * table[k, 1], hist[j], eps_u, rec[j, 1], law)
-        hist[j] = h
-        if h >= eps_u and brk[j] < 0:
-            brk[j] = step
-        _add(f, a, b, table[k, 2] * s * inv, dx, dy, dz)
+    elif law == RESIDUAL:
+        _plain_range(x.reshape(x.size), ab, table, rec, hist, brk, step, RESIDUAL, lo, hi, f.reshape(f.size))
+    else:
+        _plain_range(x.reshape(x.size), ab, table, rec, hist, brk, step, DAMAGE, lo, hi, f.reshape(f.size))
 
 
 @nb.njit(cache=True)
@@ -170,7 +195,9 @@ def bar_forces(x, ab, table, rec, hist, crush, brk, lo, step, law, f):
     table, rec : (:func:`bar_data`, rec's rows as ab's); hist : (n,) history strain, eps_r
     (law 0) or kappa (law 1), updated; crush : (n,) compressive plastic strain eps_pc <= 0,
     updated, or (0,) when no bar crushes (the plain law); brk : (n,) int32, set to ``step``
-    when a bar breaks (-1 before); law : 0 residual, 1 damage; f : (n_rows, 3) internal force [N], added to.
+    when a bar breaks, that is when its history grows to eps_u (-1 before; a bar whose history
+    is already at eps_u on entry keeps its break step); law : 0 residual, 1 damage; f :
+    (n_rows, 3) internal force [N], added to.
     """
     for c in nb.prange(lo.shape[0] - 1):
         bar_chunk(x, ab, table, rec, hist, crush, brk, lo, step, law, c, f)

@@ -32,6 +32,22 @@ def subtract_loads(f, fd_node, fd_comp, fd_force, fd_ids, fd_last, lo, hi, value
             f[fd_node[j], fd_comp[j]] -= values[fd_force[j]]
 
 
+@nb.njit(cache=True, inline="always")
+def _leapfrog(x, x_out, v, v_out, f, i, w, held, c1, dt):
+    """The damped leapfrog of node i (module docstring) with w = c2 / m, its DOFs in the bits
+    of ``held`` kept at rest; clears f[i]; returns sum_d vm_d^2 of the mean velocity [m2/s2]."""
+    p = 0.0
+    for d in range(3):
+        v_old = v[i, d]
+        v_new = 0.0 if (held >> d) & 1 else c1 * v_old - w * f[i, d]
+        f[i, d] = 0.0
+        v_out[i, d] = v_new
+        x_out[i, d] = x[i, d] + dt * v_new
+        vm = 0.5 * (v_old + v_new)
+        p += vm * vm
+    return p
+
+
 @nb.njit(cache=True)
 def update_chunk(c, x, x_out, v, v_out, bufs, nodes, ghosts, cons, loads, values, group_u, dt, alpha, energies,
                  parts):
@@ -43,9 +59,10 @@ def update_chunk(c, x, x_out, v, v_out, bufs, nodes, ghosts, cons, loads, values
     x, v : (n_rows, 3) positions x(t_n) [m] and velocities v(t_n - dt/2) [m/s] (read);
     x_out, v_out : x(t_n + dt), v(t_n + dt/2) of the chunk's nodes (written; may be x, v);
     bufs = (f, f_hg): f_int - f_ext (n_rows, 3) [N] and the viscous hourglass forces (same
-    shape, or (0, 3)), both cleared; nodes = (node_ids, node_lo, inv_mass, mass, fixed): own
-    nodes of the chunks (rows node_lo[c]:node_lo[c+1]), inverse masses and masses (n_nodes,)
-    [1/kg, kg], fixed (n_nodes,) uint8 bit d set when DOF d is constrained; ghosts =
+    shape, or (0, 3)), both cleared; nodes = (runs, run_lo, inv_mass, mass, fixed): the own
+    nodes of the chunks as runs [first, end) of consecutive ids, each all free or all with a
+    DOF held (chunk c: runs run_lo[c]:run_lo[c + 1]; ldem.dynamics.partition.node_runs), inverse masses and
+    masses (n_nodes,) [1/kg, kg], fixed (n_nodes,) uint8 bit d set when DOF d is constrained; ghosts =
     (ghost_node, ghost_lo, n_nodes) (ldem.kernels.owned); cons = (X, c_node, c_comp, c_group,
     c_ids, c_lo, c_vel, c_f, c_out) (ldem.kernels.constraints.constrain); loads = (fd_node,
     fd_comp, fd_force, fd_ids, fd_lo, fd_last, fd_w): force DOFs, fd_w (n_fd,) set to the
@@ -53,7 +70,7 @@ def update_chunk(c, x, x_out, v, v_out, bufs, nodes, ghosts, cons, loads, values
     [1/s]; parts (n_chunks, 2).
     """
     f, f_hg = bufs
-    node_ids, node_lo, inv_mass, mass, fixed = nodes
+    runs, run_lo, inv_mass, mass, fixed = nodes
     ghost_node, ghost_lo, n_nodes = ghosts
     X, c_node, c_comp, c_group, c_ids, c_lo, c_vel, c_f, c_out = cons
     fd_node, fd_comp, fd_force, fd_ids, fd_lo, fd_last, fd_w = loads
@@ -62,32 +79,29 @@ def update_chunk(c, x, x_out, v, v_out, bufs, nodes, ghosts, cons, loads, values
     keep_forces(f, c_node, c_comp, c_ids, c_lo[c], c_lo[c + 1], c_f)
     need = energies or alpha != 0.0
     mv2 = 0.0
-    for k in range(node_lo[c], node_lo[c + 1]):
-        i = node_ids[k]
-        w = c2 * inv_mass[i]
-        held = fixed[i]
-        p = 0.0
-        for d in range(3):
-            v_old = v[i, d]
-            v_new = 0.0 if (held >> d) & 1 else c1 * v_old - w * f[i, d]
-            f[i, d] = 0.0
-            v_out[i, d] = v_new
-            x_out[i, d] = x[i, d] + dt * v_new
-            vm = 0.5 * (v_old + v_new)
-            p += vm * vm
-        if need:
-            mv2 += mass[i] * p
+    for r in range(run_lo[c], run_lo[c + 1]):
+        i0, i1 = runs[r, 0], runs[r, 1]
+        if fixed[i0] == 0:          # a run of free nodes: the same loop without the held test
+            for i in range(i0, i1):
+                p = _leapfrog(x, x_out, v, v_out, f, i, c2 * inv_mass[i], 0, c1, dt)
+                if need:
+                    mv2 += mass[i] * p
+        else:
+            for i in range(i0, i1):
+                p = _leapfrog(x, x_out, v, v_out, f, i, c2 * inv_mass[i], fixed[i], c1, dt)
+                if need:
+                    mv2 += mass[i] * p
     constrain(x, x_out, v_out, X, mass, c_node, c_comp, c_group, c_ids, c_lo[c], c_lo[c + 1], c_vel, c_f, group_u,
               dt, alpha, c_out)
     hg = 0.0
     if f_hg.shape[0] > 0:
-        for k in range(node_lo[c], node_lo[c + 1]):
-            i = node_ids[k]
-            p = 0.0
-            for d in range(3):
-                p += f_hg[i, d] * 0.5 * (v[i, d] + v_out[i, d])
-                f_hg[i, d] = 0.0
-            hg += p
+        for r in range(run_lo[c], run_lo[c + 1]):
+            for i in range(runs[r, 0], runs[r, 1]):
+                p = 0.0
+                for d in range(3):
+                    p += f_hg[i, d] * 0.5 * (v[i, d] + v_out[i, d])
+                    f_hg[i, d] = 0.0
+                hg += p
         clear_ghosts(f_hg, ghost_lo, n_nodes, c)
     clear_ghosts(f, ghost_lo, n_nodes, c)
     for k in range(fd_lo[c], fd_lo[c + 1]):
