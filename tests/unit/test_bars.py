@@ -223,6 +223,20 @@ def test_numba_and_numpy_bar_forces_agree(law):
 
 
 @pytest.mark.parametrize("law", [RESIDUAL, DAMAGE])
+def test_every_count_of_bars_agrees_with_numpy(law):
+    """The plain loop takes four bars at a time and then the rest: counts 0-9 cover both parts."""
+    rng = np.random.default_rng(23 + law)
+    lat, x, EA, eps_p, eps_u, hist = random_case(rng, law, shape=(2, 2, 1))
+    for n in range(10):
+        bars, L0 = lat.bars[:n], lat.rest_length[:n]
+        f_ref, h_ref = bar_forces_ref(x, bars, L0, EA[:n], eps_p[:n], eps_u[:n], hist[:n], law)
+        h, brk = hist[:n].copy(), np.full(n, -1, np.int64)
+        f = kernels.bar_forces(x, bars, L0, EA[:n], eps_p[:n], eps_u[:n], h, brk, 7, law)
+        assert np.abs(f - f_ref).max(initial=0.0) <= REL * np.abs(f_ref).max(initial=0.0)
+        assert np.allclose(h, h_ref, rtol=REL, atol=0)
+
+
+@pytest.mark.parametrize("law", [RESIDUAL, DAMAGE])
 def test_internal_forces_sum_to_zero(law):
     rng = np.random.default_rng(11)
     lat, x, EA, eps_p, eps_u, hist = random_case(rng, law, shape=(4, 3, 3))

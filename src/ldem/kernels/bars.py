@@ -30,8 +30,9 @@ eps_p / (eps_u - eps_p): :func:`bar_data`) besides its history, and takes one sq
 one division per bar (eps = (l - L0) / L0 as (l - L0) x 1 / L0, exactly 0 at the rest
 length; F / l = EA s x 1 / l); NumPy's error model (no zero-division test) keeps the loop
 free of branches on the arithmetic. A bar writes its history (and break step) only when the
-history grows, and the plain law's loop is compiled once per law, on flat views of the
-positions and forces. It runs on the chunks of ldem.kernels.owned.
+history grows, and the plain law's loop is compiled once per law, on flat views of its
+arrays, four bars at a time (their square roots and divisions issued together, their forces
+added in bar order). It runs on the chunks of ldem.kernels.owned.
 """
 
 from __future__ import annotations
@@ -143,28 +144,74 @@ def _crush_range(x, ab, table, rec, hist, crush, brk, step, law, lo, hi, f):
         _add(f, a, b, table[k, 2] * s * inv, dx, dy, dz)
 
 
+@nb.njit(cache=True, inline="always")
+def _span(xf, abf, j):
+    """(3 a, 3 b, dx, dy, dz) of bar j: the offsets of its nodes a, b in the flat positions xf
+    and the vector from a to b [m]; abf the flat (n, 3) [a, b, row] ids."""
+    a, b = 3 * np.intp(abf[3 * j]), 3 * np.intp(abf[3 * j + 1])
+    return a, b, xf[b] - xf[a], xf[b + 1] - xf[a + 1], xf[b + 2] - xf[a + 2]
+
+
+@nb.njit(cache=True, inline="always")
+def _tension(length, tf, rf, hist, abf, j, law):
+    """(EA s [N], old and new history strain, eps_u) of bar j at ``length`` [m], from the flat
+    table tf (n_kinds, 5) and records rf (n, 2) (:func:`bar_data`)."""
+    k, r = 5 * np.intp(abf[3 * j + 2]), 2 * j
+    eps_u, h0 = rf[r], hist[j]
+    s, h = _bar_law((length - tf[k]) * tf[k + 1], h0, eps_u, rf[r + 1], law)
+    return tf[k + 2] * s, h0, h, eps_u
+
+
+@nb.njit(cache=True, inline="always")
+def _add_flat(ff, a, b, g, dx, dy, dz):
+    """:func:`_add` on the flat forces ff at the offsets a, b."""
+    ff[a] -= g * dx
+    ff[a + 1] -= g * dy
+    ff[a + 2] -= g * dz
+    ff[b] += g * dx
+    ff[b + 1] += g * dy
+    ff[b + 2] += g * dz
+
+
 @nb.njit(cache=True, inline="always", error_model="numpy")
-def _plain_range(xf, ab, table, rec, hist, brk, step, law, lo, hi, ff):
-    """The bars lo:hi under the plain law on the flat positions and forces xf, ff (3 n_rows,):
-    inlined with ``law`` a constant, so that the loop holds one law and no test of it."""
-    for j in range(lo, hi):
-        a, b, k = 3 * np.intp(ab[j, 0]), 3 * np.intp(ab[j, 1]), ab[j, 2]
-        dx = xf[b] - xf[a]
-        dy = xf[b + 1] - xf[a + 1]
-        dz = xf[b + 2] - xf[a + 2]
-        length = np.sqrt(dx * dx + dy * dy + dz * dz)
-        inv = 1.0 / length                          # one square root and one division per bar
-        eps_u = rec[j, 0]
-        h0 = hist[j]
-        s, h = _bar_law((length - table[k, 0]) * table[k, 1], h0, eps_u, rec[j, 1], law)
+def _plain_range(xf, abf, tf, rf, hist, brk, step, law, lo, hi, ff):
+    """The bars lo:hi under the plain law on flat arrays (positions xf, forces ff (3 n_rows,);
+    abf, tf, rf the flat ab, table, rec): inlined with ``law`` a constant, so that the loop
+    holds one law and no test of it. Four bars at a time, their square roots and divisions
+    issued together; each bar's forces are added in bar order, as one at a time would. (The
+    helpers that take arrays are called from this loop only, not from one another: nested in a
+    loop, Numba keeps their reference counting in it.)"""
+    j = lo
+    while j + 4 <= hi:
+        a0, b0, x0, y0, z0 = _span(xf, abf, j)
+        a1, b1, x1, y1, z1 = _span(xf, abf, j + 1)
+        a2, b2, x2, y2, z2 = _span(xf, abf, j + 2)
+        a3, b3, x3, y3, z3 = _span(xf, abf, j + 3)
+        l0 = np.sqrt(x0 * x0 + y0 * y0 + z0 * z0)
+        l1 = np.sqrt(x1 * x1 + y1 * y1 + z1 * z1)
+        l2 = np.sqrt(x2 * x2 + y2 * y2 + z2 * z2)
+        l3 = np.sqrt(x3 * x3 + y3 * y3 + z3 * z3)
+        i0, i1, i2, i3 = 1.0 / l0, 1.0 / l1, 1.0 / l2, 1.0 / l3      # one square root and one division per bar
+        F, h0, h, eps_u = _tension(l0, tf, rf, hist, abf, j, law)
         _grow(hist, brk, j, h0, h, eps_u, step)
-        g = table[k, 2] * s * inv
-        ff[a] -= g * dx
-        ff[a + 1] -= g * dy
-        ff[a + 2] -= g * dz
-        ff[b] += g * dx
-        ff[b + 1] += g * dy
-        ff[b + 2] += g * dz
+        _add_flat(ff, a0, b0, F * i0, x0, y0, z0)
+        F, h0, h, eps_u = _tension(l1, tf, rf, hist, abf, j + 1, law)
+        _grow(hist, brk, j + 1, h0, h, eps_u, step)
+        _add_flat(ff, a1, b1, F * i1, x1, y1, z1)
+        F, h0, h, eps_u = _tension(l2, tf, rf, hist, abf, j + 2, law)
+        _grow(hist, brk, j + 2, h0, h, eps_u, step)
+        _add_flat(ff, a2, b2, F * i2, x2, y2, z2)
+        F, h0, h, eps_u = _tension(l3, tf, rf, hist, abf, j + 3, law)
+        _grow(hist, brk, j + 3, h0, h, eps_u, step)
+        _add_flat(ff, a3, b3, F * i3, x3, y3, z3)
+        j += 4
+    for k in range(j, hi):
+        a, b, dx, dy, dz = _span(xf, abf, k)
+        length = np.sqrt(dx * dx + dy * dy + dz * dz)
+        inv = 1.0 / length
+        F, h0, h, eps_u = _tension(length, tf, rf, hist, abf, k, law)
+        _grow(hist, brk, k, h0, h, eps_u, step)
+        _add_flat(ff, a, b, F * inv, dx, dy, dz)
 
 
 @nb.njit(cache=True, fastmath=_FM, error_model="numpy")
@@ -174,9 +221,11 @@ def _bar_range(x, ab, table, rec, hist, crush, brk, step, law, lo, hi, f):
     if crush.shape[0] > 0:
         _crush_range(x, ab, table, rec, hist, crush, brk, step, law, lo, hi, f)
     elif law == RESIDUAL:
-        _plain_range(x.reshape(x.size), ab, table, rec, hist, brk, step, RESIDUAL, lo, hi, f.reshape(f.size))
+        _plain_range(x.reshape(x.size), ab.reshape(ab.size), table.reshape(table.size), rec.reshape(rec.size),
+                     hist, brk, step, RESIDUAL, lo, hi, f.reshape(f.size))
     else:
-        _plain_range(x.reshape(x.size), ab, table, rec, hist, brk, step, DAMAGE, lo, hi, f.reshape(f.size))
+        _plain_range(x.reshape(x.size), ab.reshape(ab.size), table.reshape(table.size), rec.reshape(rec.size),
+                     hist, brk, step, DAMAGE, lo, hi, f.reshape(f.size))
 
 
 @nb.njit(cache=True)
