@@ -31,6 +31,9 @@ from pathlib import Path
 import numba
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).parent))
+from bench_lattice import DAMPING_ALPHA, build  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[1]
 OTHER = "ldem_other"
 
@@ -59,21 +62,11 @@ def export(commit: str, into: Path) -> None:
         f.write_text(re.sub(r"^import ldem$", f"import {OTHER}", text, flags=re.M))
 
 
-def lattice(pkg: str, shape, L=1e-3):
-    """The lattice of benchmarks/bench_lattice.py (left end held, right end pulled)."""
-    M = importlib.import_module(pkg + ".model")
-    B = importlib.import_module(pkg + ".model.boundary")
-    lat = M.cubic_lattice(shape, L)
-    core = M.preset("core")
-    bars = M.lattice_bars(lat, np.zeros(lat.n_cells, np.int64), (core,))
-    ext = shape[0] * L
-    sets = dict(left=M.Box((None, None, None), (0.0, None, None)), right=M.Box((ext, None, None), (None, None, None)))
-    cons = (M.Constraint("fix", "left", (0, 1, 2)),
-            M.Constraint("pull", "right", (0,), displacement=0.01 * ext, ramp=M.Ramp("smoothstep", 1.0)))
-    model = M.assemble(M.Parts((core,), M.LatticePart(lat.X, lat.node_mass(core.rho), bars)),
-                       bcs=B.BoundaryConditions(sets, cons, load=B.LoadMeasure("pull")))
+def lattice(pkg: str, shape):
+    """The lattice of benchmarks/bench_lattice.py built with ``pkg``, its time step and damping."""
+    model = build(shape, pkg=pkg)
     dt = 0.9 * importlib.import_module(pkg + ".dynamics.timestep").critical_time_step(model).dt_critical
-    return model, dt, 2 * 0.05 * 2 * np.pi * 5e3
+    return model, dt, DAMPING_ALPHA
 
 
 def three_point_bending(pkg: str):

@@ -23,6 +23,7 @@ threads). About a minute.
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import sys
 import time
@@ -35,11 +36,9 @@ from ldem.dynamics.solver import SolverSettings, run
 from ldem.dynamics.state import State
 from ldem.dynamics.step import Workspace, advance
 from ldem.dynamics.timestep import critical_time_step
-from ldem.model import (BoundaryConditions, Box, Constraint, LatticePart, Parts, Ramp, assemble, cubic_lattice,
-                        lattice_bars, preset)
-from ldem.model.boundary import LoadMeasure
 
 TARGET, GOAL = 7.0, 4.0  # ns per bar-step, one thread
+DAMPING_ALPHA = 2 * 0.05 * 2 * np.pi * 5e3   # mass-proportional damping [1/s]: 5 % at 5 kHz
 
 
 def parse():
@@ -51,16 +50,21 @@ def parse():
     return p.parse_args()
 
 
-def build(shape, L=1e-3):
-    lat = cubic_lattice(shape, L)
-    core = preset("core")
-    bars = lattice_bars(lat, np.zeros(lat.n_cells, np.int64), (core,))
+def build(shape, L=1e-3, pkg="ldem"):
+    """The lattice of ``shape`` modules of size L [m], core material, left end held, right end
+    pulled by 1 %, built with package ``pkg`` (benchmarks/bench_commits.py: another commit's)."""
+    M = importlib.import_module(pkg + ".model")
+    lat = M.cubic_lattice(shape, L)
+    core = M.preset("core")
+    bars = M.lattice_bars(lat, np.zeros(lat.n_cells, np.int64), (core,))
     ext = shape[0] * L
-    sets = dict(left=Box((None, None, None), (0.0, None, None)), right=Box((ext, None, None), (None, None, None)))
-    cons = (Constraint("fix", "left", (0, 1, 2)),
-            Constraint("pull", "right", (0,), displacement=0.01 * ext, ramp=Ramp("smoothstep", 1.0)))
-    return assemble(Parts((core,), LatticePart(lat.X, lat.node_mass(core.rho), bars)),
-                    bcs=BoundaryConditions(sets, cons, load=LoadMeasure("pull")))
+    sets = dict(left=M.Box((None, None, None), (0.0, None, None)),
+                right=M.Box((ext, None, None), (None, None, None)))
+    cons = (M.Constraint("fix", "left", (0, 1, 2)),
+            M.Constraint("pull", "right", (0,), displacement=0.01 * ext, ramp=M.Ramp("smoothstep", 1.0)))
+    load = importlib.import_module(pkg + ".model.boundary").LoadMeasure("pull")
+    return M.assemble(M.Parts((core,), M.LatticePart(lat.X, lat.node_mass(core.rho), bars)),
+                      bcs=M.BoundaryConditions(sets, cons, load=load))
 
 
 @nb.njit(cache=True, fastmath={"contract"}, error_model="numpy")
@@ -158,7 +162,7 @@ def main():
         model = build(shape)
         report = critical_time_step(model)
         dt = 0.9 * report.dt_critical
-        alpha = 2 * 0.05 * 2 * np.pi * 5e3
+        alpha = DAMPING_ALPHA
         nb_, n = model.bars.n_bars, args.steps
         ns = lambda t: t / (n * nb_) * 1e9   # noqa: E731
         for threads in args.threads:

@@ -102,11 +102,8 @@ def node_runs(node_ids, node_lo, fixed) -> tuple:
     runs, run_lo = [], [0]
     for c in range(len(node_lo) - 1):
         ids = np.asarray(node_ids[node_lo[c]:node_lo[c + 1]], np.int64)
-        if len(ids):
-            cut = 1 + np.flatnonzero((np.diff(ids) != 1) | (held[ids[1:]] != held[ids[:-1]]))
-            starts = np.concatenate([[0], cut])
-            ends = np.concatenate([cut, [len(ids)]])
-            runs.append(np.column_stack([ids[starts], ids[ends - 1] + 1]))
-        run_lo.append(run_lo[-1] + (len(starts) if len(ids) else 0))
-    return (np.concatenate(runs).astype(np.int64) if runs else np.zeros((0, 2), np.int64),
-            np.array(run_lo, np.int64))
+        cut = 1 + np.flatnonzero((np.diff(ids) != 1) | (held[ids[1:]] != held[ids[:-1]]))
+        starts, ends = np.concatenate([[0], cut]), np.concatenate([cut, [len(ids)]])
+        runs.append(np.column_stack([ids[starts], ids[ends - 1] + 1]) if len(ids) else np.zeros((0, 2), np.int64))
+        run_lo.append(run_lo[-1] + len(runs[-1]))
+    return np.concatenate(runs + [np.zeros((0, 2), np.int64)]).astype(np.int64), np.array(run_lo, np.int64)

@@ -103,17 +103,6 @@ def bar_data(L0, EA, eps_p, eps_u, eps_c=None, eps_d=None) -> tuple:
 
 
 @nb.njit(cache=True, inline="always")
-def _add(f, a, b, g, dx, dy, dz):
-    """Add the force g (dx, dy, dz) of a bar [N] to its nodes a (minus) and b (plus)."""
-    f[a, 0] -= g * dx
-    f[a, 1] -= g * dy
-    f[a, 2] -= g * dz
-    f[b, 0] += g * dx
-    f[b, 1] += g * dy
-    f[b, 2] += g * dz
-
-
-@nb.njit(cache=True, inline="always")
 def _grow(hist, brk, j, h0, h, eps_u, step):
     """Store bar j's new history strain h if it grew from h0 (it never decreases), and its
     break step if it reached eps_u > 0 now: a bar at rest or unloading writes nothing."""
@@ -121,27 +110,6 @@ def _grow(hist, brk, j, h0, h, eps_u, step):
         hist[j] = h
         if h >= eps_u and brk[j] < 0:
             brk[j] = step
-
-
-@nb.njit(cache=True, fastmath=_FM, error_model="numpy")
-def _crush_range(x, ab, table, rec, hist, crush, brk, step, law, lo, hi, f):
-    """:func:`_bar_range` with the compressive cap (module docstring): a loop of its own, so
-    that the plain law runs without it."""
-    for j in range(lo, hi):
-        a, b, k = ab[j, 0], ab[j, 1], ab[j, 2]
-        dx = x[b, 0] - x[a, 0]
-        dy = x[b, 1] - x[a, 1]
-        dz = x[b, 2] - x[a, 2]
-        length = np.sqrt(dx * dx + dy * dy + dz * dz)
-        inv = 1.0 / length
-        eps_u = rec[j, 0]
-        eps = (length - table[k, 0]) * table[k, 1]
-        pc = crush[j]
-        h0 = hist[j]
-        s, h = _bar_law(eps - pc, h0, eps_u, rec[j, 1], law)
-        s, crush[j] = _crush(s, eps, pc, table[k, 3], table[k, 4])
-        _grow(hist, brk, j, h0, h, eps_u, step)
-        _add(f, a, b, table[k, 2] * s * inv, dx, dy, dz)
 
 
 @nb.njit(cache=True, inline="always")
@@ -163,14 +131,35 @@ def _tension(length, tf, rf, hist, abf, j, law):
 
 
 @nb.njit(cache=True, inline="always")
-def _add_flat(ff, a, b, g, dx, dy, dz):
-    """:func:`_add` on the flat forces ff at the offsets a, b."""
+def _add(ff, a, b, g, dx, dy, dz):
+    """Add the force g (dx, dy, dz) of a bar [N] to its nodes at the offsets a (minus) and b
+    (plus) of the flat forces ff."""
     ff[a] -= g * dx
     ff[a + 1] -= g * dy
     ff[a + 2] -= g * dz
     ff[b] += g * dx
     ff[b + 1] += g * dy
     ff[b + 2] += g * dz
+
+
+@nb.njit(cache=True, fastmath=_FM, error_model="numpy")
+def _crush_range(xf, abf, table, rec, hist, crush, brk, step, law, lo, hi, ff):
+    """:func:`_bar_range` with the compressive cap (module docstring), on the flat positions,
+    ids and forces of :func:`_plain_range`: a loop of its own, so that the plain law runs
+    without it."""
+    for j in range(lo, hi):
+        a, b, dx, dy, dz = _span(xf, abf, j)
+        k = abf[3 * j + 2]
+        length = np.sqrt(dx * dx + dy * dy + dz * dz)
+        inv = 1.0 / length
+        eps_u = rec[j, 0]
+        eps = (length - table[k, 0]) * table[k, 1]
+        pc = crush[j]
+        h0 = hist[j]
+        s, h = _bar_law(eps - pc, h0, eps_u, rec[j, 1], law)
+        s, crush[j] = _crush(s, eps, pc, table[k, 3], table[k, 4])
+        _grow(hist, brk, j, h0, h, eps_u, step)
+        _add(ff, a, b, table[k, 2] * s * inv, dx, dy, dz)
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
@@ -194,16 +183,16 @@ def _plain_range(xf, abf, tf, rf, hist, brk, step, law, lo, hi, ff):
         i0, i1, i2, i3 = 1.0 / l0, 1.0 / l1, 1.0 / l2, 1.0 / l3      # one square root and one division per bar
         F, h0, h, eps_u = _tension(l0, tf, rf, hist, abf, j, law)
         _grow(hist, brk, j, h0, h, eps_u, step)
-        _add_flat(ff, a0, b0, F * i0, x0, y0, z0)
+        _add(ff, a0, b0, F * i0, x0, y0, z0)
         F, h0, h, eps_u = _tension(l1, tf, rf, hist, abf, j + 1, law)
         _grow(hist, brk, j + 1, h0, h, eps_u, step)
-        _add_flat(ff, a1, b1, F * i1, x1, y1, z1)
+        _add(ff, a1, b1, F * i1, x1, y1, z1)
         F, h0, h, eps_u = _tension(l2, tf, rf, hist, abf, j + 2, law)
         _grow(hist, brk, j + 2, h0, h, eps_u, step)
-        _add_flat(ff, a2, b2, F * i2, x2, y2, z2)
+        _add(ff, a2, b2, F * i2, x2, y2, z2)
         F, h0, h, eps_u = _tension(l3, tf, rf, hist, abf, j + 3, law)
         _grow(hist, brk, j + 3, h0, h, eps_u, step)
-        _add_flat(ff, a3, b3, F * i3, x3, y3, z3)
+        _add(ff, a3, b3, F * i3, x3, y3, z3)
         j += 4
     for k in range(j, hi):
         a, b, dx, dy, dz = _span(xf, abf, k)
@@ -211,7 +200,7 @@ def _plain_range(xf, abf, tf, rf, hist, brk, step, law, lo, hi, ff):
         inv = 1.0 / length
         F, h0, h, eps_u = _tension(length, tf, rf, hist, abf, k, law)
         _grow(hist, brk, k, h0, h, eps_u, step)
-        _add_flat(ff, a, b, F * inv, dx, dy, dz)
+        _add(ff, a, b, F * inv, dx, dy, dz)
 
 
 @nb.njit(cache=True, fastmath=_FM, error_model="numpy")
@@ -219,7 +208,8 @@ def _bar_range(x, ab, table, rec, hist, crush, brk, step, law, lo, hi, f):
     """Bars lo:hi of the lean arrays: ab (n, 3) [node a, node b, row of ``table``]; crush:
     the compressive plastic strains (n,), or (0,) for the plain law."""
     if crush.shape[0] > 0:
-        _crush_range(x, ab, table, rec, hist, crush, brk, step, law, lo, hi, f)
+        _crush_range(x.reshape(x.size), ab.reshape(ab.size), table, rec, hist, crush, brk, step, law, lo, hi,
+                     f.reshape(f.size))
     elif law == RESIDUAL:
         _plain_range(x.reshape(x.size), ab.reshape(ab.size), table.reshape(table.size), rec.reshape(rec.size),
                      hist, brk, step, RESIDUAL, lo, hi, f.reshape(f.size))
