@@ -9,6 +9,7 @@ rest and take the same steps, so their states are compared bit for bit at the en
 
     python benchmarks/bench_commits.py b37b33d --model lattice --shape 300x20x1 --threads 1
     python benchmarks/bench_commits.py b37b33d --model 3pb --threads 2
+    python benchmarks/bench_commits.py HEAD --model 3pb --config configs/paper/three_point_bending.toml
 
 Prints the best time per step of each (ns per bar-step for a lattice, ms per step for the
 3PB model), the ratio of the bests and the median of the ratios taken in each round.
@@ -43,6 +44,8 @@ def parse():
     p.add_argument("commit", help="the other commit (any git ref)")
     p.add_argument("--model", choices=("lattice", "3pb"), default="lattice")
     p.add_argument("--shape", default="300x20x1", help="lattice modules nx x ny x nz")
+    p.add_argument("--config", default=str(ROOT / "configs" / "three_point_bending.toml"),
+                   help="the model of --model 3pb (any ldem config)")
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--steps", type=int, default=0, help="steps per timing (default 2000 lattice, 400 3pb)")
     p.add_argument("--rounds", type=int, default=7)
@@ -69,9 +72,9 @@ def lattice(pkg: str, shape):
     return model, dt, DAMPING_ALPHA
 
 
-def three_point_bending(pkg: str):
-    """The paper's 3PB model as `ldem run configs/three_point_bending.toml` builds it."""
-    config = importlib.import_module(pkg + ".io.config").read_toml(ROOT / "configs" / "three_point_bending.toml")
+def three_point_bending(pkg: str, path):
+    """The model of config ``path`` (default the paper's 3PB) as `ldem run` builds it."""
+    config = importlib.import_module(pkg + ".io.config").read_toml(path)
     prep = importlib.import_module(pkg + ".run.execute").prepare(config)
     return prep.model, prep.dt, prep.settings.damping_alpha
 
@@ -81,7 +84,7 @@ class Case:
 
     def __init__(self, pkg: str, args):
         self.model, self.dt, self.alpha = (lattice(pkg, tuple(int(v) for v in args.shape.split("x")))
-                                           if args.model == "lattice" else three_point_bending(pkg))
+                                           if args.model == "lattice" else three_point_bending(pkg, args.config))
         step = importlib.import_module(pkg + ".dynamics.step")
         self.advance = step.advance
         self.work = step.Workspace.of(self.model, args.threads)
