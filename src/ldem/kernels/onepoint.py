@@ -256,10 +256,12 @@ def _affine_hourglass(R, X0, X1, X2, Kq, kind, t, q, Q):
              dot3(R[6], Q[6], R[7], Q[7], R[8], Q[8]), dot3(R[6], Q[9], R[7], Q[10], R[8], Q[11])))
 
 
-@nb.njit(cache=True, inline="always", fastmath=_FM)
+@nb.njit(cache=True, fastmath=_FM)
 def _affine_finish(v, nd, t, B, X0, X1, X2, F, R, volume, Kq, cq, moduli, kind, q, Q, f, f_hg):
     """Add the forces of an affine element with nodes nd (8,) into f (and f_hg), from the
-    Walsh coefficients X0, X1, X2 of its positions, F and its rotation R."""
+    Walsh coefficients X0, X1, X2 of its positions, F and its rotation R. Called, not
+    inlined: its three call sites would compile it three times (the kernel's compilation took
+    42 s inlined, 12 s called), and the call costs nothing measurable (docs/performance.md)."""
     s, _ = _stress(R, F, moduli[t, 0], moduli[t, 1], volume[t])
     S = _rotated_stress(R, s)
     z = (0.0, 0.0, 0.0, 0.0)

@@ -1,0 +1,95 @@
+"""Compilation time of the kernels a run needs: what a first run on a new machine (or CI, or the
+first run after a kernel changes) spends before it steps.
+
+Builds the model of a config and runs ``--steps`` steps with an empty Numba cache (a temporary
+NUMBA_CACHE_DIR, so nothing is loaded and nothing installed is touched), and prints per kernel
+the compile time of each top-level compilation (with the kernels it compiles for itself) and
+the exclusive time of every function compiled (its own lowering and optimisation).
+
+    python benchmarks/bench_compile.py [--config configs/three_point_bending.toml] [--steps 2000]
+
+Results: docs/performance.md, "Compilation".
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from collections import Counter, defaultdict
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def parse():
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--config", default=str(ROOT / "configs" / "three_point_bending.toml"))
+    p.add_argument("--steps", type=int, default=2000)
+    p.add_argument("--top", type=int, default=15, help="rows of the exclusive table")
+    return p.parse_args()
+
+
+class Compiles:
+    """Listener of Numba's compile events: total and exclusive seconds per function."""
+
+    def __init__(self):
+        self.total, self.exclusive, self.count, self.stack = defaultdict(float), defaultdict(float), Counter(), []
+
+    def on_start(self, event):
+        self.stack.append([time.perf_counter(), 0.0])
+
+    def on_end(self, event):
+        t0, children = self.stack.pop()
+        seconds = time.perf_counter() - t0
+        f = event.data["dispatcher"].py_func
+        name = f"{f.__module__}.{f.__qualname__}"
+        self.exclusive[name] += seconds - children
+        if self.stack:
+            self.stack[-1][1] += seconds
+        else:
+            self.total[name] += seconds
+            self.count[name] += 1
+
+
+def main():
+    args = parse()
+    with tempfile.TemporaryDirectory() as cache:
+        os.environ["NUMBA_CACHE_DIR"] = cache          # before numba is imported
+        from numba.core import event
+
+        listener = Compiles()
+        event.register("numba:compile", type("L", (event.Listener,), {
+            "on_start": lambda self, e: listener.on_start(e), "on_end": lambda self, e: listener.on_end(e)})())
+        from dataclasses import replace
+
+        from ldem.dynamics.solver import run
+        from ldem.io.config import read_toml
+        from ldem.run.execute import prepare
+
+        t0 = time.perf_counter()
+        prep = prepare(read_toml(args.config))
+        t1 = time.perf_counter()
+        run(prep.model, replace(prep.settings, t_end=args.steps * prep.dt, progress=False),
+            dt_report=(prep.dt, prep.dt_report))
+        t2 = time.perf_counter()
+    total = sum(listener.total.values())
+    print(f"{Path(args.config).name}: prepare {t1 - t0:.1f} s, {args.steps} steps {t2 - t1:.1f} s; "
+          f"compiling {total:.1f} s in {sum(listener.count.values())} top-level compilations; "
+          f"load average {os.getloadavg()[0]:.2f}")
+    print()
+    print("| kernel (top level) | compile [s] |")
+    print("|---|---|")
+    for name, s in sorted(listener.total.items(), key=lambda kv: -kv[1]):
+        print(f"| {name} | {s:.1f} |")
+    print()
+    print("| function | exclusive compile [s] |")
+    print("|---|---|")
+    for name, s in sorted(listener.exclusive.items(), key=lambda kv: -kv[1])[:args.top]:
+        print(f"| {name} | {s:.1f} |")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
