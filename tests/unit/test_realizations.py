@@ -56,3 +56,20 @@ def test_progress_lines_and_run_log_when_not_on_a_terminal(tmp_path, capsys):
     assert "ldem.progress" in err and "steps" in err
     log = (out / "run.log").read_text()
     assert "ldem.progress" in log and "run into" in log
+
+
+def test_progress_time_left_is_the_rate_since_the_line_before(monkeypatch, caplog):
+    """The first line gives no time left; later ones the steps left at the rate since the line
+    before, so that the compilation at the start (a slow first stretch) does not enter it."""
+    from ldem.dynamics import solver
+
+    clock = iter([0.0, 0.0, 0.0, 60.0, 61.0])   # start (twice), step 0, step 100 after 60 s, step 200 after 1 s
+    monkeypatch.setattr(solver, "time", type("Clock", (), {"monotonic": staticmethod(lambda: next(clock))}))
+    with caplog.at_level("INFO", logger="ldem.progress"):
+        p = solver._LogProgress(1000, 0)
+        for step in (0, 100, 200):
+            p.update(step, 0.0, 0)
+    lines = [r.getMessage() for r in caplog.records if r.getMessage().startswith("step")]
+    assert len(lines) == 3 and "left" not in lines[0]
+    assert lines[1].endswith("about 540 s left")                # 0.6 s per step, 900 steps left
+    assert lines[2].endswith("about 8 s left")                  # 0.01 s per step, 800 steps left

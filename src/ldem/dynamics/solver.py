@@ -338,11 +338,12 @@ class _Progress:
 
 class _LogProgress:
     """Progress lines on the log when not on a terminal (batch queues, nohup, CI): every 5 % of
-    the steps or every minute, whichever comes first."""
+    the steps or every minute, whichever comes first. The time left is the steps left at the
+    rate since the line before (not since the start, which includes compiling the kernels)."""
 
     def __init__(self, n_steps, first_step):
         self.n, self.t0, self.last_t, self.last_share = n_steps, time.monotonic(), time.monotonic(), -1.0
-        self.first = first_step
+        self.last_step = None
         progress_log.info("running %d steps from step %d", n_steps, first_step)
 
     def update(self, step, load, broken):
@@ -350,11 +351,12 @@ class _LogProgress:
         share = step / max(self.n, 1)
         if share - self.last_share < 0.05 and now - self.last_t < 60.0:
             return
-        done = max(step - self.first, 1)
-        eta = (now - self.t0) / done * (self.n - step)
-        progress_log.info("step %d of %d (%.1f %%), load %.3f kN, %d broken bars, %.0f s elapsed, about %.0f s left",
-                          step, self.n, 100 * share, load / 1e3, broken, now - self.t0, eta)
-        self.last_t, self.last_share = now, share
+        left = ""
+        if self.last_step is not None and step > self.last_step:
+            left = f", about {(now - self.last_t) / (step - self.last_step) * (self.n - step):.0f} s left"
+        progress_log.info("step %d of %d (%.1f %%), load %.3f kN, %d broken bars, %.0f s elapsed%s",
+                          step, self.n, 100 * share, load / 1e3, broken, now - self.t0, left)
+        self.last_t, self.last_share, self.last_step = now, share, step
 
     def close(self):
         progress_log.info("%.0f s of stepping", time.monotonic() - self.t0)
