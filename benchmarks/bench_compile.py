@@ -4,7 +4,9 @@ first run after a kernel changes) spends before it steps.
 Builds the model of a config and runs ``--steps`` steps with an empty Numba cache (a temporary
 NUMBA_CACHE_DIR, so nothing is loaded and nothing installed is touched), and prints per kernel
 the compile time of each top-level compilation (with the kernels it compiles for itself) and
-the exclusive time of every function compiled (its own lowering and optimisation).
+the exclusive time of every function compiled (its own lowering and optimisation) with the
+number of signatures it was compiled for (more than one: the same code compiled again for
+other argument types).
 
     python benchmarks/bench_compile.py [--config configs/three_point_bending.toml] [--steps 2000]
 
@@ -37,6 +39,7 @@ class Compiles:
 
     def __init__(self):
         self.total, self.exclusive, self.count, self.stack = defaultdict(float), defaultdict(float), Counter(), []
+        self.signatures = Counter()
 
     def on_start(self, event):
         self.stack.append([time.perf_counter(), 0.0])
@@ -47,6 +50,7 @@ class Compiles:
         f = event.data["dispatcher"].py_func
         name = f"{f.__module__}.{f.__qualname__}"
         self.exclusive[name] += seconds - children
+        self.signatures[name] += 1
         if self.stack:
             self.stack[-1][1] += seconds
         else:
@@ -85,10 +89,10 @@ def main():
     for name, s in sorted(listener.total.items(), key=lambda kv: -kv[1]):
         print(f"| {name} | {s:.1f} |")
     print()
-    print("| function | exclusive compile [s] |")
-    print("|---|---|")
+    print("| function | exclusive compile [s] | signatures |")
+    print("|---|---|---|")
     for name, s in sorted(listener.exclusive.items(), key=lambda kv: -kv[1])[:args.top]:
-        print(f"| {name} | {s:.1f} |")
+        print(f"| {name} | {s:.1f} | {listener.signatures[name]} |")
 
 
 if __name__ == "__main__":

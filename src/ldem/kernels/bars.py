@@ -239,7 +239,7 @@ def bar_forces(x, ab, table, rec, hist, crush, brk, lo, step, law, f):
     (n_rows, 3) internal force [N], added to.
     """
     for c in nb.prange(lo.shape[0] - 1):
-        bar_chunk(x, ab, table, rec, hist, crush, brk, lo, step, law, c, f)
+        bar_chunk(x, ab, table, rec, hist, crush, brk, lo, step, law, np.int64(c), f)
 
 
 @nb.njit(cache=True, inline="always")

@@ -185,7 +185,7 @@ def hex_forces(x, X, nodes, lo, hex_type, K, dNdX, f):
     [1/m] (ldem.model.elements.element_types); f : (n_rows, 3) internal forces [N], added to.
     """
     for c in nb.prange(lo.shape[0] - 1):
-        hex_chunk(x, X, nodes, lo, hex_type, K, dNdX, c, f)
+        hex_chunk(x, X, nodes, lo, hex_type, K, dNdX, np.int64(c), f)
 
 
 @nb.njit(cache=True, inline="always")

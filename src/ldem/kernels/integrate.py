@@ -17,6 +17,7 @@ f_int - f_ext at the start of the update (the loads are subtracted from the inte
 from __future__ import annotations
 
 import numba as nb
+import numpy as np
 
 from ldem.kernels.constraints import constrain, keep_forces
 from ldem.kernels.owned import clear_ghosts
@@ -116,7 +117,7 @@ def update_chunk(c, x, x_out, v, v_out, bufs, nodes, ghosts, cons, loads, values
 def update(x, x_out, v, v_out, bufs, nodes, ghosts, cons, loads, values, group_u, dt, alpha, energies, parts):
     """The time update of every chunk (:func:`update_chunk`), one chunk per thread."""
     for c in nb.prange(parts.shape[0]):
-        update_chunk(c, x, x_out, v, v_out, bufs, nodes, ghosts, cons, loads, values, group_u, dt, alpha, energies,
+        update_chunk(np.int64(c), x, x_out, v, v_out, bufs, nodes, ghosts, cons, loads, values, group_u, dt, alpha, energies,
                      parts)
 
 

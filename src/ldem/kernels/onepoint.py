@@ -526,8 +526,8 @@ def point_forces(x, v, nodes, lo, type_id, b, gamma, beta, affine, volume, Kq, c
     alone, added too (same shape; (0, 3) when no type is viscous).
     """
     for c in nb.prange(lo.shape[0] - 1):
-        point_chunk(x, v, nodes, lo, type_id, b, gamma, beta, affine, volume, Kq, cq, moduli, hg_kind, box, c, f,
-                    f_hg)
+        point_chunk(x, v, nodes, lo, type_id, b, gamma, beta, affine, volume, Kq, cq, moduli, hg_kind, box, np.int64(c),
+                    f, f_hg)
 
 
 @nb.njit(cache=True, fastmath=_FM)
