@@ -21,7 +21,17 @@ import sys
 import tempfile
 import time
 from collections import Counter, defaultdict
+from dataclasses import replace
 from pathlib import Path
+
+CACHE = tempfile.TemporaryDirectory()
+os.environ["NUMBA_CACHE_DIR"] = CACHE.name          # before numba is imported: nothing cached is loaded
+
+from numba.core import event  # noqa: E402
+
+from ldem.dynamics.solver import run  # noqa: E402
+from ldem.io.config import read_toml  # noqa: E402
+from ldem.run.execute import prepare  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -34,20 +44,20 @@ def parse():
     return p.parse_args()
 
 
-class Compiles:
+class Compiles(event.Listener):
     """Listener of Numba's compile events: total and exclusive seconds per function."""
 
     def __init__(self):
         self.total, self.exclusive, self.count, self.stack = defaultdict(float), defaultdict(float), Counter(), []
         self.signatures = Counter()
 
-    def on_start(self, event):
+    def on_start(self, e):
         self.stack.append([time.perf_counter(), 0.0])
 
-    def on_end(self, event):
+    def on_end(self, e):
         t0, children = self.stack.pop()
         seconds = time.perf_counter() - t0
-        f = event.data["dispatcher"].py_func
+        f = e.data["dispatcher"].py_func
         name = f"{f.__module__}.{f.__qualname__}"
         self.exclusive[name] += seconds - children
         self.signatures[name] += 1
@@ -60,25 +70,14 @@ class Compiles:
 
 def main():
     args = parse()
-    with tempfile.TemporaryDirectory() as cache:
-        os.environ["NUMBA_CACHE_DIR"] = cache          # before numba is imported
-        from numba.core import event
-
-        listener = Compiles()
-        event.register("numba:compile", type("L", (event.Listener,), {
-            "on_start": lambda self, e: listener.on_start(e), "on_end": lambda self, e: listener.on_end(e)})())
-        from dataclasses import replace
-
-        from ldem.dynamics.solver import run
-        from ldem.io.config import read_toml
-        from ldem.run.execute import prepare
-
-        t0 = time.perf_counter()
-        prep = prepare(read_toml(args.config))
-        t1 = time.perf_counter()
-        run(prep.model, replace(prep.settings, t_end=args.steps * prep.dt, progress=False),
-            dt_report=(prep.dt, prep.dt_report))
-        t2 = time.perf_counter()
+    listener = Compiles()
+    event.register("numba:compile", listener)
+    t0 = time.perf_counter()
+    prep = prepare(read_toml(args.config))
+    t1 = time.perf_counter()
+    run(prep.model, replace(prep.settings, t_end=args.steps * prep.dt, progress=False),
+        dt_report=(prep.dt, prep.dt_report))
+    t2 = time.perf_counter()
     total = sum(listener.total.values())
     print(f"{Path(args.config).name}: prepare {t1 - t0:.1f} s, {args.steps} steps {t2 - t1:.1f} s; "
           f"compiling {total:.1f} s in {sum(listener.count.values())} top-level compilations; "

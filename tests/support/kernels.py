@@ -86,7 +86,7 @@ def leapfrog(x, v, f_int, f_ext, inv_mass, free, dt, alpha, n_chunks=1):
     x_out, v_out = np.empty_like(x), np.empty_like(v)
     nodes = node_runs(node_ids, node_lo, fixed) + (inv_mass, mass, fixed)
     update(x, x_out, v, v_out, (f, np.zeros((0, 3))), nodes,
-           (zi, lo, n), cons, loads, zf, zf, dt, alpha, True, parts)
+           (zi, lo, n), cons, loads, zf, zf, dt, alpha, parts)
     x[:], v[:] = x_out, v_out
     mv2 = parts[:, 0].sum()
     return alpha * mv2, 0.5 * mv2

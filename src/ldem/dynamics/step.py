@@ -392,7 +392,7 @@ def step(model, state: State, dt: float, *, alpha: float = 0.0, forces=(), work:
         on_forces(state)
     group_u = np.array([c.value((n + 1) * dt) for c in model.constraints], dtype=np.float64)
     update(w.xa, w.xb, w.va, w.vb, w.bufs, w.nodes, w.ghosts, w.cons(state), w.loads, values, group_u, dt, alpha,
-           True, w.parts)
+           w.parts)
     if forces:   # extra terms load any DOF: the work of all of f_ext, with the mean velocity
         load_work = float(np.sum(w.f_ext * 0.5 * (state.v + w.vb[:len(w.mass)])))
     else:
@@ -454,7 +454,7 @@ def advance(model, state: State, dt: float, n: int, work: Workspace, *, alpha: f
     w.load(state)
     moving = len(w.c_moving) < len(w.c_node) and w.held_at_rest(state)
     cons = w.moving_cons(state) if moving else w.cons(state)
-    in_b = advance_steps(state.step, n, dt, alpha, False, w.xa, w.xb, w.va, w.vb, w.bufs, w.nodes, w.ghosts, w.bars(model),
+    in_b = advance_steps(state.step, n, dt, alpha, w.xa, w.xb, w.va, w.vb, w.bufs, w.nodes, w.ghosts, w.bars(model),
                          w.matrix_hexes(model), w.vector_hexes(model), w.foam(model, state),
                          w.modules(model, state), cons, w.loads,
                          w.reaction, group_u,

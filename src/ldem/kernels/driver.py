@@ -67,8 +67,8 @@ def _chunk_forces(c, step, xi, vi, f, f_hg, ghosts, bars, mhex, phex, viscous):
 
 
 @nb.njit(cache=True)
-def _chunk_update(c, xi, xo, vi, vo, bufs, nodes, ghosts, cons, loads, fv, gu, dt, alpha, energies, parts, touching,
-                  f_c, cn_node, cn_lo):
+def _chunk_update(c, xi, xo, vi, vo, bufs, nodes, ghosts, cons, loads, fv, gu, dt, alpha, parts, touching, f_c,
+                  cn_node, cn_lo):
     """Chunk c's contact forces and nodal force loads subtracted from its rows of f, and the
     update of its nodes (ldem.kernels.integrate.update_chunk)."""
     f = bufs[0]
@@ -80,19 +80,16 @@ def _chunk_update(c, xi, xo, vi, vo, bufs, nodes, ghosts, cons, loads, fv, gu, d
             f[i, 1] -= f_c[i, 1]
             f[i, 2] -= f_c[i, 2]
     subtract_loads(f, fd_node, fd_comp, fd_force, fd_ids, fd_last, fd_lo[c], fd_lo[c + 1], fv)
-    update_chunk(c, xi, xo, vi, vo, bufs, nodes, ghosts, cons, loads, fv, gu, dt, alpha, energies, parts)
+    update_chunk(c, xi, xo, vi, vo, bufs, nodes, ghosts, cons, loads, fv, gu, dt, alpha, parts)
 
 
 @nb.njit(cache=True, parallel=True)
-def advance_steps(first, n, dt, alpha, energies, xa, xb, va, vb, bufs, nodes, ghosts, bars, mhex, phex, foam, modules, cons,
-                  loads, reaction, group_u, f_vals, loaded, measure, contact, acc):
+def advance_steps(first, n, dt, alpha, xa, xb, va, vb, bufs, nodes, ghosts, bars, mhex, phex, foam, modules, cons, loads,
+                  reaction, group_u, f_vals, loaded, measure, contact, acc):
     """Take n steps from step ``first`` on the extended node arrays (ldem.kernels.owned): xa,
     va (n_rows, 3) hold x(t_first) [m], v(t_first - dt/2) [m/s]; returns 0 when the result is
-    in (xa, va), 1 when it is in (xb, vb). energies : sum m vm^2 also without damping (as
-    ldem.kernels.integrate.update_chunk; the driver reports works, so step.advance passes
-    False: a runtime bool, so that update_chunk compiles once for the driver and the step).
-    Chunk indices are passed on as int64 (a prange index may be unsigned), so that each chunk
-    kernel compiles once.
+    in (xa, va), 1 when it is in (xb, vb). Chunk indices are passed on as int64 (a prange
+    index may be unsigned), so that each chunk kernel compiles once.
 
     bufs = (f, f_hg), nodes, ghosts, cons, loads : as ldem.kernels.integrate.update_chunk;
     bars = (ab, table, rec, hist, crush, brk, lo, law) (ldem.kernels.bars.bar_forces); mhex = (X, nodes, lo,
@@ -141,13 +138,13 @@ def advance_steps(first, n, dt, alpha, energies, xa, xb, va, vb, bufs, nodes, gh
                 _chunk_forces(np.int64(c), step, xi, vi, f, f_hg, ghosts, bars, mhex, phex, viscous)
             foam_forces(xi, fo_nodes, fo_b, fo_volume, fo_elastic, fo_strength, fo_eps_p, fo_w_p, f)
             for c in nb.prange(n_chunks):
-                _chunk_update(np.int64(c), xi, xo, vi, vo, bufs, nodes, ghosts, cons, loads, fv, gu, dt, alpha, energies,
-                              parts, touching, f_c, cn_node, cn_lo)
+                _chunk_update(np.int64(c), xi, xo, vi, vo, bufs, nodes, ghosts, cons, loads, fv, gu, dt, alpha, parts,
+                              touching, f_c, cn_node, cn_lo)
         else:
             for c in nb.prange(n_chunks):
                 _chunk_forces(np.int64(c), step, xi, vi, f, f_hg, ghosts, bars, mhex, phex, viscous)
-                _chunk_update(np.int64(c), xi, xo, vi, vo, bufs, nodes, ghosts, cons, loads, fv, gu, dt, alpha, energies,
-                              parts, touching, f_c, cn_node, cn_lo)
+                _chunk_update(np.int64(c), xi, xo, vi, vo, bufs, nodes, ghosts, cons, loads, fv, gu, dt, alpha, parts,
+                              touching, f_c, cn_node, cn_lo)
         kinetic, c_work, damping, hourglass = step_energies(parts, c_group, c_out, reaction,
                                                             load_work_sum(fd_last, fd_w), dt, alpha, loaded, viscous)
         if touching:

@@ -50,10 +50,9 @@ def _leapfrog(x, x_out, v, v_out, f, i, w, held, c1, dt):
 
 
 @nb.njit(cache=True)
-def update_chunk(c, x, x_out, v, v_out, bufs, nodes, ghosts, cons, loads, values, group_u, dt, alpha, energies,
-                 parts):
+def update_chunk(c, x, x_out, v, v_out, bufs, nodes, ghosts, cons, loads, values, group_u, dt, alpha, parts):
     """The time update of chunk c: leapfrog of its nodes, its constrained DOFs, the energy
-    terms of its nodes into parts[c] (sum m vm^2 when ``energies`` or alpha > 0, power of the
+    terms of its nodes into parts[c] (sum m vm^2, power of the
     viscous hourglass forces) and of its DOFs into the per-DOF arrays of ``cons`` and
     ``loads``; clears its forces.
 
@@ -78,20 +77,17 @@ def update_chunk(c, x, x_out, v, v_out, bufs, nodes, ghosts, cons, loads, values
     c1 = (1.0 - 0.5 * alpha * dt) / (1.0 + 0.5 * alpha * dt)
     c2 = dt / (1.0 + 0.5 * alpha * dt)
     keep_forces(f, c_node, c_comp, c_ids, c_lo[c], c_lo[c + 1], c_f)
-    need = energies or alpha != 0.0
     mv2 = 0.0
     for r in range(run_lo[c], run_lo[c + 1]):
         i0, i1 = runs[r, 0], runs[r, 1]
         if fixed[i0] == 0:          # a run of free nodes: the same loop without the held test
             for i in range(i0, i1):
                 p = _leapfrog(x, x_out, v, v_out, f, i, c2 * inv_mass[i], 0, c1, dt)
-                if need:
-                    mv2 += mass[i] * p
+                mv2 += mass[i] * p
         else:
             for i in range(i0, i1):
                 p = _leapfrog(x, x_out, v, v_out, f, i, c2 * inv_mass[i], fixed[i], c1, dt)
-                if need:
-                    mv2 += mass[i] * p
+                mv2 += mass[i] * p
     constrain(x, x_out, v_out, X, mass, c_node, c_comp, c_group, c_ids, c_lo[c], c_lo[c + 1], c_vel, c_f, group_u,
               dt, alpha, c_out)
     hg = 0.0
@@ -114,11 +110,10 @@ def update_chunk(c, x, x_out, v, v_out, bufs, nodes, ghosts, cons, loads, values
 
 
 @nb.njit(cache=True, parallel=True)
-def update(x, x_out, v, v_out, bufs, nodes, ghosts, cons, loads, values, group_u, dt, alpha, energies, parts):
+def update(x, x_out, v, v_out, bufs, nodes, ghosts, cons, loads, values, group_u, dt, alpha, parts):
     """The time update of every chunk (:func:`update_chunk`), one chunk per thread."""
     for c in nb.prange(parts.shape[0]):
-        update_chunk(np.int64(c), x, x_out, v, v_out, bufs, nodes, ghosts, cons, loads, values, group_u, dt, alpha, energies,
-                     parts)
+        update_chunk(np.int64(c), x, x_out, v, v_out, bufs, nodes, ghosts, cons, loads, values, group_u, dt, alpha, parts)
 
 
 @nb.njit(cache=True)
