@@ -62,7 +62,8 @@ def _lean_envelope(eps, eps_u, slope):
 def _bar_law(eps, h, eps_u, slope, law):
     """(s, new history strain) of one bar; s is force / EA."""
     if law == RESIDUAL:
-        s = min(eps - h, _lean_envelope(eps, eps_u, slope))
+        # the envelope's min(eps, .) is implied: h >= 0, so eps - h <= eps (also in floating point)
+        s = min(eps - h, max(slope * (eps_u - eps), 0.0))
         # max(): eps - (eps - eps_r) can round one ulp below eps_r; the history never decreases.
         return s, max(h, min(eps - s, eps_u))
     kappa = max(h, eps)
