@@ -60,17 +60,18 @@ def _lean_envelope(eps, eps_u, slope):
 
 @nb.njit(cache=True, inline="always")
 def _bar_law(eps, h, eps_u, slope, law):
-    """(s, new history strain) of one bar; s is force / EA."""
+    """(s, candidate history strain t) of one bar; s is force / EA. The new history is
+    max(h, min(t, eps_u)) (law 0) or max(h, t) (law 1): :func:`_grow` takes it only when t > h."""
     if law == RESIDUAL:
         # the envelope's min(eps, .) is implied: h >= 0, so eps - h <= eps (also in floating point)
         s = min(eps - h, max(slope * (eps_u - eps), 0.0))
-        # max(): eps - (eps - eps_r) can round one ulp below eps_r; the history never decreases.
-        return s, max(h, min(eps - s, eps_u))
+        # eps - (eps - eps_r) can round one ulp below eps_r: hence max(h, .), as the history never decreases
+        return s, eps - s
     kappa = max(h, eps)
     ratio = _lean_envelope(kappa, eps_u, slope) / max(kappa, _TINY)
     ratio = min(ratio, 1.0)
     s = eps * (ratio if eps > 0.0 else 1.0)
-    return s, kappa
+    return s, eps
 
 
 @nb.njit(cache=True, inline="always")
@@ -104,13 +105,16 @@ def bar_data(L0, EA, eps_p, eps_u, eps_c=None, eps_d=None) -> tuple:
 
 
 @nb.njit(cache=True, inline="always")
-def _grow(hist, brk, j, h0, h, eps_u, step):
-    """Store bar j's new history strain h if it grew from h0 (it never decreases), and its
-    break step if it reached eps_u > 0 now: a bar at rest or unloading writes nothing."""
-    if h > h0:
-        hist[j] = h
-        if h >= eps_u and brk[j] < 0:
-            brk[j] = step
+def _grow(hist, brk, j, h0, t, eps_u, step, law):
+    """Store bar j's new history strain if it grew from h0 (it never decreases), from the
+    candidate t of :func:`_bar_law`, and its break step if it reached eps_u > 0 now: a bar
+    at rest or unloading writes nothing (and takes one comparison)."""
+    if t > h0:
+        h = min(t, eps_u) if law == RESIDUAL else t
+        if h > h0:
+            hist[j] = h
+            if h >= eps_u and brk[j] < 0:
+                brk[j] = step
 
 
 @nb.njit(cache=True, inline="always")
@@ -123,12 +127,12 @@ def _span(xf, abf, j):
 
 @nb.njit(cache=True, inline="always")
 def _tension(length, tf, rf, hist, abf, j, law):
-    """(EA s [N], old and new history strain, eps_u) of bar j at ``length`` [m], from the flat
-    table tf (n_kinds, 5) and records rf (n, 2) (:func:`bar_data`)."""
+    """(EA s [N], old and candidate history strain, eps_u) of bar j at ``length`` [m], from the
+    flat table tf (n_kinds, 5) and records rf (n, 2) (:func:`bar_data`)."""
     k, r = 5 * np.intp(abf[3 * j + 2]), 2 * j
     eps_u, h0 = rf[r], hist[j]
-    s, h = _bar_law((length - tf[k]) * tf[k + 1], h0, eps_u, rf[r + 1], law)
-    return tf[k + 2] * s, h0, h, eps_u
+    s, t = _bar_law((length - tf[k]) * tf[k + 1], h0, eps_u, rf[r + 1], law)
+    return tf[k + 2] * s, h0, t, eps_u
 
 
 @nb.njit(cache=True, inline="always")
@@ -157,9 +161,9 @@ def _crush_range(xf, abf, table, rec, hist, crush, brk, step, law, lo, hi, ff):
         eps = (length - table[k, 0]) * table[k, 1]
         pc = crush[j]
         h0 = hist[j]
-        s, h = _bar_law(eps - pc, h0, eps_u, rec[j, 1], law)
+        s, t = _bar_law(eps - pc, h0, eps_u, rec[j, 1], law)
         s, crush[j] = _crush(s, eps, pc, table[k, 3], table[k, 4])
-        _grow(hist, brk, j, h0, h, eps_u, step)
+        _grow(hist, brk, j, h0, t, eps_u, step, law)
         _add(ff, a, b, table[k, 2] * s * inv, dx, dy, dz)
 
 
@@ -182,25 +186,25 @@ def _plain_range(xf, abf, tf, rf, hist, brk, step, law, lo, hi, ff):
         l2 = np.sqrt(x2 * x2 + y2 * y2 + z2 * z2)
         l3 = np.sqrt(x3 * x3 + y3 * y3 + z3 * z3)
         i0, i1, i2, i3 = 1.0 / l0, 1.0 / l1, 1.0 / l2, 1.0 / l3      # one square root and one division per bar
-        F, h0, h, eps_u = _tension(l0, tf, rf, hist, abf, j, law)
-        _grow(hist, brk, j, h0, h, eps_u, step)
+        F, h0, t, eps_u = _tension(l0, tf, rf, hist, abf, j, law)
+        _grow(hist, brk, j, h0, t, eps_u, step, law)
         _add(ff, a0, b0, F * i0, x0, y0, z0)
-        F, h0, h, eps_u = _tension(l1, tf, rf, hist, abf, j + 1, law)
-        _grow(hist, brk, j + 1, h0, h, eps_u, step)
+        F, h0, t, eps_u = _tension(l1, tf, rf, hist, abf, j + 1, law)
+        _grow(hist, brk, j + 1, h0, t, eps_u, step, law)
         _add(ff, a1, b1, F * i1, x1, y1, z1)
-        F, h0, h, eps_u = _tension(l2, tf, rf, hist, abf, j + 2, law)
-        _grow(hist, brk, j + 2, h0, h, eps_u, step)
+        F, h0, t, eps_u = _tension(l2, tf, rf, hist, abf, j + 2, law)
+        _grow(hist, brk, j + 2, h0, t, eps_u, step, law)
         _add(ff, a2, b2, F * i2, x2, y2, z2)
-        F, h0, h, eps_u = _tension(l3, tf, rf, hist, abf, j + 3, law)
-        _grow(hist, brk, j + 3, h0, h, eps_u, step)
+        F, h0, t, eps_u = _tension(l3, tf, rf, hist, abf, j + 3, law)
+        _grow(hist, brk, j + 3, h0, t, eps_u, step, law)
         _add(ff, a3, b3, F * i3, x3, y3, z3)
         j += 4
     for k in range(j, hi):
         a, b, dx, dy, dz = _span(xf, abf, k)
         length = np.sqrt(dx * dx + dy * dy + dz * dz)
         inv = 1.0 / length
-        F, h0, h, eps_u = _tension(length, tf, rf, hist, abf, k, law)
-        _grow(hist, brk, k, h0, h, eps_u, step)
+        F, h0, t, eps_u = _tension(length, tf, rf, hist, abf, k, law)
+        _grow(hist, brk, k, h0, t, eps_u, step, law)
         _add(ff, a, b, F * inv, dx, dy, dz)
 
 
