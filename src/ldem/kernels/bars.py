@@ -65,7 +65,7 @@ def _bar_law(eps, h, eps_u, slope, law):
     if law == RESIDUAL:
         # the envelope's min(eps, .) is implied: h >= 0, so eps - h <= eps (also in floating point)
         s = min(eps - h, max(slope * (eps_u - eps), 0.0))
-        # eps - (eps - eps_r) can round one ulp below eps_r: hence max(h, .), as the history never decreases
+        # t = eps - (eps - eps_r) can round one ulp below eps_r: _grow keeps the larger (the history never decreases)
         return s, eps - s
     kappa = max(h, eps)
     ratio = _lean_envelope(kappa, eps_u, slope) / max(kappa, _TINY)
